@@ -190,7 +190,6 @@ CODES: dict[str, str] = {
     "E502": "table values do not fit 32 bits",
     "E503": "a parameter does not fit the target",
     "E504": "bad --target or --bits",
-    "E505": "bad telemetry_bits",
     "E520": "wrong number of posteriors given to the telemetry encoder",
     "E521": "telemetry bits outside 1..16",
     "E522": "wrong telemetry packet length",

@@ -82,6 +82,7 @@ class Model:
     source: str | None = field(default=None, compare=False)
     warnings: tuple[Diagnostic, ...] = field(default=(), compare=False, repr=False)
     description: str = field(default="", compare=False)
+    telemetry_bits: int | None = field(default=None, compare=False)   # bits per posterior in the health packet
 
     # ---- lookups -------------------------------------------------------------------------------
     @cached_property
@@ -153,7 +154,7 @@ class Model:
         return order
 
     def replace_variables(self, variables: Iterable[Variable]) -> "Model":
-        return Model(tuple(variables), self.name, self.source, self.warnings, self.description)
+        return Model(tuple(variables), self.name, self.source, self.warnings, self.description, self.telemetry_bits)
 
     # ---- invariants ----------------------------------------------------------------------------
     def problems(self) -> list[Diagnostic]:

@@ -105,18 +105,12 @@ def health_of(model) -> list[int]:
 
 
 def telemetry_bits_of(model, option: int | None) -> int:
-    from iswhm_dsl.errors import IswhmError
+    """--telemetry-bits, else the spec's ``telemetry_bits`` (checked to 1..16 by the elaborator), else 8."""
     from iswhm_dsl.runtime.telemetry import DEFAULT_BITS
 
     if option is not None:
         return option
-    declared = getattr(model, "attrs", {}) or {}
-    value = declared.get("telemetry_bits") if isinstance(declared, dict) else None
-    if value is None:
-        return DEFAULT_BITS
-    if not isinstance(value, int) or not (1 <= value <= 16):
-        raise IswhmError.at("E505", f"telemetry_bits must be an integer in 1..16, not {value!r}")
-    return value
+    return model.telemetry_bits if model.telemetry_bits is not None else DEFAULT_BITS
 
 
 def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAULT_EPS, floor: Fraction | None = None,

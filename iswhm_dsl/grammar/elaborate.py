@@ -36,8 +36,9 @@ MAX_VARIABLES = 100_000
 MAX_ROWS = 1 << 20
 MAX_MATCH_WORK = 4_000_000  # rows x keys (keyed CPTs) or rows x comparisons (rules)
 
-TOP_KEYS = frozenset({"iswhm", "model", "description", "tolerance", "import", "modules", "variables",
-                      "instances", "rules"})
+TOP_KEYS = frozenset({"iswhm", "model", "description", "tolerance", "telemetry_bits", "import", "modules",
+                      "variables", "instances", "rules"})
+TELEMETRY_BITS = range(1, 17)      # bits per health posterior in the telemetry packet (runtime/telemetry.py)
 VAR_KEYS = frozenset({"kind", "description", "states", "parents", "prior", "cpt", "function", "sensor",
                       "instance", "clamp", "deterministic",
                       "evidence"})  # evidence mapping: iswhm_dsl/grammar/evidence.py
@@ -80,6 +81,18 @@ def expect_number(node: DNode, what: str) -> Fraction:
                                f"number (more than {MAX_NUMBER_CHARS} characters or an exponent beyond "
                                f"±{MAX_EXPONENT})", node.span)
     return expect_fraction(node, what)
+
+
+def telemetry_bits_of(doc: DMap) -> int | None:
+    """The spec's ``telemetry_bits`` (an integer in 1..16), or None when it declares none."""
+    if "telemetry_bits" not in doc:
+        return None
+    node = doc.items["telemetry_bits"]
+    value = expect_number(node, "telemetry_bits")
+    if value.denominator != 1 or value not in TELEMETRY_BITS:
+        raise SpecError.at("E102", f"telemetry_bits must be an integer in 1..16, found {value}", node.span,
+                           "the bits per health posterior in the telemetry packet; 8 is the default")
+    return int(value)
 
 
 def _section(node: DNode, what: str) -> DMap:
@@ -750,7 +763,8 @@ class Elaborator:
         description = ""
         if "description" in doc:
             description = expect_str(doc.items["description"], "description")
-        return Model(tuple(variables), name, self.path, tuple(self.warnings), description).check()
+        telemetry_bits = telemetry_bits_of(doc)
+        return Model(tuple(variables), name, self.path, tuple(self.warnings), description, telemetry_bits).check()
 
 
 # ---- helpers -----------------------------------------------------------------------------------

@@ -120,9 +120,10 @@ def write_variable(model: Model, var: Variable) -> str:
 def write(model: Model) -> str:
     parts = ["# iswhm spec (.iswhm), written from a flat model; numbers are exact",
              "iswhm 1", f"model {word(model.name)}"]
-    description = getattr(model, "description", "")  # once Model carries one (see the report)
-    if description:
-        parts.append(f"description {quote(description)}")
+    if model.description:
+        parts.append(f"description {quote(model.description)}")
+    if model.telemetry_bits is not None:
+        parts.append(f"telemetry_bits {model.telemetry_bits}")
     text = "\n".join(parts) + "\n"
     for var in model.variables:
         text += "\n" + write_variable(model, var) + "\n"

@@ -173,6 +173,9 @@ class _ToDocument(Transformer_NonRecursive):
     def tolerance(self, meta, children):
         return _Part("tolerance", self._scalar(children[0]), self._span(meta))
 
+    def telemetry_bits(self, meta, children):
+        return _Part("telemetry_bits", self._scalar(children[0]), self._span(meta))
+
     def import_(self, meta, children):
         path_tok, alias = children
         return _Part(alias.text, self._scalar(path_tok), alias.span, "import")
@@ -512,7 +515,7 @@ def _describe_token(tok: Token) -> str:
 
 
 _ANNOTATIONS = frozenset({"description", "clamp", "deterministic", "evidence"})
-_HEADERS = frozenset({"iswhm", "model", "tolerance", "import"})
+_HEADERS = frozenset({"iswhm", "model", "tolerance", "telemetry_bits", "import"})
 _DEFAULT_HINT = "see docs/spec-format-iswhm.md for the syntax"
 
 
@@ -525,7 +528,7 @@ def _hint(token, expected) -> str:
         return ("annotations (description, instance, clamp, deterministic) go after a variable's header "
                 "and before its prior/cpt/function/sensor; a file's or module's description comes first")
     if kind in _HEADERS:
-        return "header statements (iswhm, model, description, tolerance, import) come before all declarations"
+        return "header statements (iswhm, model, description, tolerance, telemetry_bits, import) come before all declarations"
     return _DEFAULT_HINT
 
 

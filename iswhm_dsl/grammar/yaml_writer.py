@@ -110,9 +110,10 @@ def write_variable(model: Model, var: Variable) -> list[str]:
 def write(model: Model) -> str:
     lines = ["# iswhm spec (YAML), written from a flat model; numbers are exact",
              "iswhm: 1", f"model: {scalar(model.name)}"]
-    description = getattr(model, "description", "")  # once Model carries one (see the report)
-    if description:
-        lines.append(f"description: {quote(description)}")
+    if model.description:
+        lines.append(f"description: {quote(model.description)}")
+    if model.telemetry_bits is not None:
+        lines.append(f"telemetry_bits: {model.telemetry_bits}")
     if not model.variables:
         lines.append("variables: {}")
         return "\n".join(lines) + "\n"

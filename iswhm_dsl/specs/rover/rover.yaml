@@ -6,6 +6,8 @@ description: >-
   <- HEALTH, {H, U} -> S patterns of section 3. Variable-by-variable rationale and the mapping from
   the paper's names: docs/rover-model.md.
 
+telemetry_bits: 8                  # per health posterior in the downlink packet (iswhm tables)
+
 import:
   drive: modules/drive.yaml        # module tread: motor + tread of one side
   accel: modules/accel.yaml        # module axis: one accelerometer axis
