@@ -35,9 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "iswhm_telemetry.c/.h, <model>.circuit.json and <model>.cert.json; see docs/tables.md.")
     p.add_argument("spec", help="the spec (.yaml, .iswhm, .bif, ...)")
     p.add_argument("--target", required=True, metavar="T",
-                   help="q15 | q31 | float32 | bfp32 (q formats also as qW@F, e.g. q31@30)")
+                   help="q15 | q31 | float32 | bfp32; q15/q31 alone take the most fractional bits that do not "
+                        "overflow the circuit, qW@F names them (e.g. q31@30)")
     p.add_argument("-o", "--output", required=True, metavar="DIR", help="directory to write (all or nothing)")
-    p.add_argument("--bits", type=_int_in(1, 31), metavar="N", help="fractional bits of a q format (default: 15/31)")
+    p.add_argument("--bits", type=_int_in(1, 31), metavar="N", help="fractional bits of a q format (default: the most that do not overflow, at most 15/31)")
     p.add_argument("--target-error", type=unit_fraction_arg, default=DEFAULT_EPS, metavar="EPS",
                    help="certified error required on every health posterior (q formats: sets the P(e) floor; "
                    "default 1e-4)")
@@ -98,6 +99,18 @@ def resolve_target(name: str, bits: int | None):
     return target
 
 
+def _widest_safe_target(circuit, target, served):
+    """``target`` with the most fractional bits (at most its own) that do not overflow ``circuit``; the
+    target itself when none fits (the bounds check then reports the overflow, ISW601)."""
+    from iswhm_dsl.runtime.targets import FixedTarget
+    from iswhm_dsl.verify import bounds
+
+    F = bounds.largest_safe_frac_bits(circuit, target, served)
+    if F is None or F == target.frac_bits:
+        return target
+    return FixedTarget(word_bits=target.word_bits, frac_bits=F, base=target.base)
+
+
 def health_of(model) -> list[int]:
     from iswhm_dsl.model import Kind
 
@@ -115,8 +128,9 @@ def telemetry_bits_of(model, option: int | None) -> int:
 
 def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAULT_EPS, floor: Fraction | None = None,
                     telemetry_bits: int = 8, bounds_search: int = DEFAULT_SEARCH, seed: int = 0,
-                    derivatives: str = "health") -> Artifacts:
-    """Compile, verify, bound and render (nothing is written)."""
+                    derivatives: str = "health", widest_safe: bool = False) -> Artifacts:
+    """Compile, verify, bound and render (nothing is written). ``widest_safe``: a q target given without
+    its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
     from iswhm_dsl.compile import serialize
     from iswhm_dsl.compile.api import compile_model
     from iswhm_dsl.runtime import c_render, certificate, telemetry
@@ -128,6 +142,8 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     circuit_json = serialize.to_json(compile_model(model).circuit)
     circuit = serialize.from_json(circuit_json, "<compiled>")
     health = health_of(model)
+    if widest_safe and target.kind == "fixed":
+        target = _widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)
@@ -179,9 +195,13 @@ def run(args: argparse.Namespace) -> int:
 
     model = load(args.spec)
     target = resolve_target(args.target, args.bits)
+    widest = target.kind == "fixed" and "@" not in args.target and args.bits is None
     art = build_artifacts(model, args.spec, target, args.target_error, args.floor,
                           telemetry_bits_of(model, args.telemetry_bits), args.bounds_search, args.seed,
-                          args.derivatives)
+                          args.derivatives, widest_safe=widest)
+    if art.tables.target.name != target.name:
+        print(f"note: {target.name} overflows this circuit; using {art.tables.target.name}, the most fractional bits "
+              f"that do not (--target {target.name}@{target.frac_bits} insists)")
     for line in summary(art):
         print(line)
     if not art.report.passed:

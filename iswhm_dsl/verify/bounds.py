@@ -142,6 +142,16 @@ def fixed_ranges(circuit: Circuit, target: FixedTarget, served=None) -> FixedRan
     return FixedRanges(up_hi, down_hi, v[plan.root], over)
 
 
+def largest_safe_frac_bits(circuit: Circuit, target: FixedTarget, served=None) -> int | None:
+    """The largest fractional-bit count, at most ``target``'s, whose ranges do not overflow the word
+    (None when even one fractional bit overflows)."""
+    for F in range(target.frac_bits, 0, -1):
+        t = FixedTarget(word_bits=target.word_bits, frac_bits=F, base=target.base)
+        if not fixed_ranges(circuit, t, served).overflows:
+            return F
+    return None
+
+
 def _record(seen: list, x):
     seen.append(x)
     return x

@@ -165,7 +165,7 @@ class BoundsCheck(Check):
             tf["floor_raw"] = tb.floor_raw
             if tb.ranges.overflows:
                 tf["overflow_nodes"] = [o.node for o in tb.ranges.overflows]
-                safe = _largest_safe_frac_bits(c, target)
+                safe = bounds.largest_safe_frac_bits(c, target)
                 hint = (f"the largest fractional-bit count without overflow is {safe}: use --bits "
                         f"{target.base}@{safe}") if safe else "no fractional-bit count fits this word"
                 for o in tb.ranges.overflows[:5]:
@@ -224,16 +224,6 @@ class BoundsCheck(Check):
         min_pe = 2 * float(tb.floor) if (target.kind != "fixed" and tb.floor is not None) else 0.0
         return error_search.search_worst(c, target, health, ctx.model, clamps, tb.floor_raw, limit=limit,
                                          seed=ctx.options.seed, min_pe=min_pe)
-
-
-def _largest_safe_frac_bits(c, target) -> int | None:
-    from iswhm_dsl.runtime.targets import FixedTarget
-
-    for F in range(target.frac_bits - 1, 0, -1):
-        t = FixedTarget(word_bits=target.word_bits, frac_bits=F, base=target.base)
-        if not bounds.fixed_ranges(c, t).overflows:
-            return F
-    return None
 
 
 __all__ = ["BoundsCheck"]
