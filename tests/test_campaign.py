@@ -113,19 +113,19 @@ def test_chunks_cover_every_index_once():
 
 # ---- scoring on hand-made runs --------------------------------------------------------------------
 
-def _run(index, kind, alarms, onset=6000, side="R", axis=0):
+def _run(index, kind, alarms, onset=6000, side="R", axis=0, below=0):
     draw = Draw(index, kind, side, axis, onset, 1.0, None, 1.0, index)
-    return RunResult(draw, tuple((n, tuple(ts)) for n, ts in alarms), 24, 0, 12000.0, False)
+    return RunResult(draw, tuple((n, tuple(ts)) for n, ts in alarms), 24, below, 12000.0, False)
 
 
 HEALTH = ["Health_SW", "Health_FS", "Health_obstacle", "L_motor.tread_health", "R_motor.health", "acc[0].health"]
 HAND_RUNS = [
     _run(0, "none", []),                                                      # clean nominal
     _run(1, "none", [("Health_SW", [6002.0])]),                               # nominal false alarm
-    _run(2, "motor_blocked", [("R_motor.health", [6501.0, 7002.0])]),         # detected after 501 ms
+    _run(2, "motor_blocked", [("R_motor.health", [6501.0, 7002.0])], below=3),  # detected after 501 ms
     _run(3, "motor_blocked", [("R_motor.health", [7501.0])]),                 # right node, too late
     _run(4, "tread_stuck", [("L_motor.tread_health", [6501.0]), ("acc[0].health", [5002.0])], side="L"),
-    _run(5, "fs_fault", [], onset=7000),                                      # missed
+    _run(5, "fs_fault", [], onset=7000, below=1),                             # missed
     _run(6, "fs_fault", [("Health_FS", [6501.0, 7501.0])], onset=7000),       # also alarmed before onset
     _run(7, "deadband_overlap", [("Health_SW", [5501.0])], onset=5300),
 ]
@@ -167,6 +167,8 @@ def test_report_counts_by_hand():
     assert rep["per_class"]["none"]["accuracy"] == 0.5
     # the scorer's verdict is compared with scenario.score's (False in every hand-made run)
     assert rep["scorer_disagreements"] == [0, 2, 7]
+    # ISWHM cycles below the q formats' certified P(e) floor: 3 + 1 of 8 x 24, in two runs
+    assert rep["below_floor"] == {"iswhm_runs": 192, "below": 4, "runs_with_any": 2}
 
 
 def test_percentile_is_nearest_rank():
@@ -274,6 +276,22 @@ def test_small_campaign_is_consistent(campaigns):
     assert rep["simulated_s"] == 10 * plan.job.base.duration_ms / 1000
     # every run publishes as often as the plain nominal scenario does
     assert {r.iswhm_runs for r in longer.results} == {run_scenario(plan.job.base).iswhm_runs}
+    assert rep["below_floor"]["below"] == 0          # bfp32 has no floor
+
+
+def test_q31_campaign_counts_cycles_below_the_floor(capsys):
+    """The printed count is the sum of the runs' below-floor flags; a spurious touch drives P(e) below
+    q31@30's floor (the spurious_touch scenario flags 7 of its 19 cycles)."""
+    from iswhm_dsl.cli import main
+
+    assert main(["campaign", "--runs", "3", "--seed", "1", "-j", "1", "--target", "q31", "--mix",
+                 "touch_spurious=1"]) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("below the P(e) floor"))
+    plan = plan_campaign(seed=1, mix=parse_mix("touch_spurious=1"), target="q31")
+    results = run_campaign(plan, runs=3, jobs=1).results
+    below = sum(r.below_floor_runs for r in results)
+    assert below > 0
+    assert line.startswith(f"below the P(e) floor: {below}/{sum(r.iswhm_runs for r in results)} ISWHM cycles")
 
 
 def test_cli_json_and_output_file(tmp_path, capsys):

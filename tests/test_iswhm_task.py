@@ -100,14 +100,17 @@ def test_evidence_and_posteriors_inside_the_running_world(rover):
 
 def test_q31_flags_evidence_below_the_certified_floor(rover):
     from iswhm_dsl.runtime.targets import get_target
-    from iswhm_dsl.verify.bounds import analyse
+    from iswhm_dsl.verify.bounds import analyse, fixed_ranges
 
     model, circuit = rover
     health = [model.index(v.name) for v in model.of_kind(Kind.HEALTH)]
     floor = certified_floor_raw(model, circuit, "q31")
-    assert floor == analyse(circuit, get_target("q31"), health).floor_raw > 0
+    # a bare q31 is what `iswhm tables --target q31` builds: Q1.31 overflows the rover, Q2.30 does not
+    assert fixed_ranges(circuit, get_target("q31")).overflows and not fixed_ranges(circuit, get_target("q31@30")).overflows
+    assert floor == analyse(circuit, get_target("q31@30"), health).floor_raw > 0
     assert certified_floor_raw(model, circuit, "bfp32") == 0
     normal = IswhmTask(model, circuit, target="q31", commands=Commands(fwd_ms=1200), floor_raw=floor)
+    assert normal.eval.t.name == "q31@30"
     run_world(normal, 1500)
     assert not any(r.below_floor for r in normal.records)
     for rec in normal.records:  # q31 within the certificate's 1 % above the floor

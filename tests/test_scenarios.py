@@ -92,7 +92,7 @@ def test_runs_are_deterministic_for_a_seed_and_q31_also_passes():
     a, b = run_scenario(sc, seed=5), run_scenario(sc, seed=5)
     assert dataclasses.replace(a, wall_s=0) == dataclasses.replace(b, wall_s=0)
     q = run_scenario(sc, target="q31")
-    assert q.passed and q.engine == "fixed-point emulation q31"
+    assert q.passed and q.engine == "fixed-point emulation q31@30"
 
 
 BASE = """\

@@ -176,9 +176,13 @@ def human(report: dict) -> str:
         f"passed:           {_pct(rates['passed'])}",
         f"detection latency (n = {lat['count']}): min {_ms(lat['min'])} ms, median {_ms(lat['median'])} ms, "
         f"p90 {_ms(lat['p90'])} ms, max {_ms(lat['max'])} ms",
-        "",
-        "per fault kind",
     ]
+    low = report["below_floor"]
+    if report["target"].startswith("q"):              # only the q formats have a certified P(e) floor
+        lines.append(f"below the P(e) floor: {low['below']}/{low['iswhm_runs']} ISWHM cycles "
+                     f"({100 * low['below'] / max(low['iswhm_runs'], 1):.2f} %), in {low['runs_with_any']}/"
+                     f"{report['completed']} runs (the bound does not hold there; the task raises its flag)")
+    lines += ["", "per fault kind"]
     kinds = [["kind", "runs", "correct", "passed", "false alarms", "false neg.", "median latency"]]
     for k, s in report["per_kind"].items():
         kinds.append([k, str(s["runs"]), str(s["correct"]), str(s["passed"]), str(s["false_alarms"]),

@@ -99,18 +99,6 @@ def resolve_target(name: str, bits: int | None):
     return target
 
 
-def _widest_safe_target(circuit, target, served):
-    """``target`` with the most fractional bits (at most its own) that do not overflow ``circuit``; the
-    target itself when none fits (the bounds check then reports the overflow, ISW601)."""
-    from iswhm_dsl.runtime.targets import FixedTarget
-    from iswhm_dsl.verify import bounds
-
-    F = bounds.largest_safe_frac_bits(circuit, target, served)
-    if F is None or F == target.frac_bits:
-        return target
-    return FixedTarget(word_bits=target.word_bits, frac_bits=F, base=target.base)
-
-
 def health_of(model) -> list[int]:
     from iswhm_dsl.model import Kind
 
@@ -143,7 +131,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     circuit = serialize.from_json(circuit_json, "<compiled>")
     health = health_of(model)
     if widest_safe and target.kind == "fixed":
-        target = _widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
+        target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)

@@ -143,6 +143,9 @@ def build_report(plan: CampaignPlan, runs: int, results: list[RunResult], failur
     }
     report.update(aggregate(scores, possible_classes(job.draw.mix, plan.health), plan.health))
     report["simulated_s"] = sum(r.sim_ms for r in results) / 1000.0
+    report["below_floor"] = {"iswhm_runs": sum(r.iswhm_runs for r in results),
+                             "below": sum(r.below_floor_runs for r in results),
+                             "runs_with_any": sum(1 for r in results if r.below_floor_runs)}
     report["scorer_disagreements"] = [s.index for s, r in zip(scores, results) if s.passed != r.scenario_passed]
     report["failed_runs"] = [f.to_json_dict() for f in failures]
     if per_run:

@@ -87,14 +87,13 @@ class _Evaluator:
         self.health = [self.model.index(v.name) for v in self.model.of_kind(Kind.HEALTH)]
         try:
             from iswhm_dsl.runtime.fixedpoint import FixedPointRuntime, clamps_of
-            from iswhm_dsl.runtime.targets import get_target
         except ImportError:  # the emulation ships with the package; kept working without it
             self.engine = "float64 (fixed-point emulation unavailable)"
             self.rt = None
             return
-        self.t = get_target(self.target)
+        self.t = runtime_target(self.target, self.circuit, self.health)
         self.rt = FixedPointRuntime(self.circuit, self.t, clamps_of(self.model), self.floor_raw)
-        self.engine = f"fixed-point emulation {self.target}"
+        self.engine = f"fixed-point emulation {self.t.name}"
 
     def run(self, observed: dict[int, int]) -> tuple[dict[str, float], float, bool]:
         """Posteriors, P(e) and the below-floor flag for ``observed`` (var -> state). The passes are
@@ -206,13 +205,22 @@ class IswhmTask:
         return dict(post)
 
 
+def runtime_target(name: str, circuit, health: list[int]):
+    """The arithmetic ``name`` stands for, as ``iswhm tables`` builds it (health-only downward pass): a
+    bare q15 / q31 takes the most fractional bits that do not overflow ``circuit`` (q31@30 on the rover)."""
+    from iswhm_dsl.runtime.targets import get_target
+    from iswhm_dsl.verify.bounds import served_of, widest_safe_target
+
+    t = get_target(name)
+    return widest_safe_target(circuit, t, served_of(health, "health")) if "@" not in name else t
+
+
 def certified_floor_raw(model: Model, circuit, target: str) -> int:
     """The certificate's P(e) floor in raw units for q targets (0 for float32/bfp32: no floor)."""
-    from iswhm_dsl.runtime.targets import get_target
     from iswhm_dsl.verify.bounds import analyse
 
-    t = get_target(target)
+    health = [model.index(v.name) for v in model.of_kind(Kind.HEALTH)]
+    t = runtime_target(target, circuit, health)
     if t.kind != "fixed":
         return 0
-    health = [model.index(v.name) for v in model.of_kind(Kind.HEALTH)]
     return int(analyse(circuit, t, health).floor_raw)

@@ -152,6 +152,18 @@ def largest_safe_frac_bits(circuit: Circuit, target: FixedTarget, served=None) -
     return None
 
 
+def widest_safe_target(circuit: Circuit, target: Target, served=None) -> Target:
+    """A q ``target`` with the most fractional bits (at most its own) that do not overflow ``circuit``:
+    what a bare ``q15`` / ``q31`` means to ``iswhm tables`` and the simulator. Other targets, and a q
+    target that no count fits (the bounds check then reports ISW601), come back unchanged."""
+    if target.kind != "fixed":
+        return target
+    F = largest_safe_frac_bits(circuit, target, served)
+    if F is None or F == target.frac_bits:
+        return target
+    return FixedTarget(word_bits=target.word_bits, frac_bits=F, base=target.base)
+
+
 def _record(seen: list, x):
     seen.append(x)
     return x
