@@ -4,6 +4,11 @@
 (variables and states in model order; ``mpe`` is null without ``--mpe``). The table groups variables
 by kind, HEALTH first; an observed variable shows its retracted posterior P(x | e - X), which is what
 sensor validation compares the observation against.
+
+``--circuit FILE.ac.json`` answers from a circuit compiled earlier (``iswhm compile``) instead of
+compiling the spec: the file is first checked against the spec with the verifier's model, structure
+and equivalence checks (exact parameters, then the network polynomial: a fraction of a second on the
+pgmpy networks), so a stale or edited circuit is refused (exit 1) instead of answering wrongly.
 """
 from __future__ import annotations
 
@@ -22,7 +27,31 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--backend", choices=("auto", "numpy", "c"), default="auto")
     p.add_argument("--heuristic", default="auto", help="elimination heuristic (default: auto)")
     p.add_argument("--max-edges", type=int, default=50_000_000, help="refuse compiles predicted larger")
+    p.add_argument("--circuit", metavar="FILE", help="a circuit compiled earlier from SPEC (iswhm compile -o "
+                   "FILE.ac.json); checked against SPEC before it answers")
     p.set_defaults(func=run)
+
+
+def checked_circuit(model, spec: str, path: str):
+    """The circuit in ``path`` if the verifier's model, structure and equivalence checks pass against
+    ``model``; otherwise None, with the failing findings printed to stderr."""
+    import sys
+
+    from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
+    from iswhm_dsl.verify.checks.model import ModelCheck
+    from iswhm_dsl.verify.checks.structure import StructureCheck
+    from iswhm_dsl.verify.pipeline import Pipeline, VerifyContext, VerifyOptions
+
+    ctx = VerifyContext(model, VerifyOptions(circuit_path=path), spec_path=spec)
+    report = Pipeline([ModelCheck(), StructureCheck(), EquivalenceCheck()]).run(ctx)
+    if report.passed:
+        return ctx.circuit()
+    for f in report.findings:
+        if report.failing(f):
+            print(f"  {f.format()}", file=sys.stderr)
+    print(f"iswhm query: {path} does not compute the joint distribution of {spec}; recompile it with "
+          f"`iswhm compile {spec} -o {path}`", file=sys.stderr)
+    return None
 
 
 def parse_evidence(items: list[str]) -> dict[str, str]:
@@ -75,11 +104,18 @@ def render_table(cm, result) -> str:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from iswhm_dsl.compile.api import compile_model
+    from iswhm_dsl.compile.api import CompiledModel, compile_model
     from iswhm_dsl.loader import load
 
     evidence = parse_evidence(args.evidence)
-    cm = compile_model(load(args.spec), heuristic=args.heuristic, max_edges=args.max_edges)
+    model = load(args.spec)
+    if args.circuit:
+        circuit = checked_circuit(model, args.spec, args.circuit)
+        if circuit is None:
+            return 1
+        cm = CompiledModel(model, circuit)
+    else:
+        cm = compile_model(model, heuristic=args.heuristic, max_edges=args.max_edges)
     result = cm.query(evidence, backend=args.backend, mpe=args.mpe)
     if args.json:
         print(json.dumps(result.to_json_dict()))
