@@ -174,8 +174,8 @@ def test_generation_is_deterministic(generated, tmp_path):
 
 def test_failed_verification_writes_nothing(tmp_path, capsys):
     out = tmp_path / "none"
-    # Q1.15 overflows on the rover model (ISW601): refused, exit 1, no directory
-    assert main(["tables", str(ROOT / "specs" / "rover" / "rover.yaml"), "--target", "q15", "-o", str(out),
+    # Q1.15, named, overflows on the rover model (ISW601): refused, exit 1, no directory
+    assert main(["tables", str(ROOT / "specs" / "rover" / "rover.yaml"), "--target", "q15@15", "-o", str(out),
                  "--bounds-search", "0"]) == 1
     assert not out.exists()
     assert "ISW601" in capsys.readouterr().err
