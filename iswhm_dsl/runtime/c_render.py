@@ -25,6 +25,73 @@ FORMAT = "iswhm-tables/1"
 
 
 # ---- targets: small variants -----------------------------------------------------------------------
+# The posterior division (every target but float32) divides by the same f many times a cycle, so it works
+# from a reciprocal of f computed once, where f is set (docs/tables.md, "Posterior division"): with the
+# divisor normalised to fn = f << z (top bit of the w-bit word set) and v = floor((2^(2w) - 1) / fn) - 2^w,
+# the estimate u1 + ((u1 * v) >> w) of floor(U / fn) (u1 = U >> w < fn) is never above the quotient and at
+# most 3 below it (1 below when U's low word is 0), so the exact quotient takes a bounded number of
+# correction steps on the exactly computed remainder.
+DIV_FIELDS = {"fixed": ("uint32_t div_v;", "uint8_t div_z;"), "bfp": ("uint32_t div_v;",), "float": ()}
+DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}      # tables.ram_bytes counts them with the scalars
+
+
+def _reciprocal_c(w: int, shift: bool) -> str:
+    """``iswhm_div_prepare(fw)``: W.div_z = z (the shift normalising fw, when ``shift``) and W.div_v = v by
+    w restoring-division steps of (2^w - 1 - fn) * 2^w + (2^w - 1) by fn (its high word is below fn)."""
+    norm = ""
+    if shift:
+        steps = [s for s in (16, 8, 4, 2, 1) if s < w]
+        norm = "".join(f"    if ((fn >> {w - s}u) == 0u) {{\n        fn <<= {s};\n        z += {s}u;\n    }}\n"
+                       for s in steps)
+    store_z = "    W.div_z = (uint8_t)z;\n" if shift else ""
+    zero_z = "        W.div_z = 0u;\n" if shift else ""
+    decl_z = ", z = 0u" if shift else ""
+    mask = "" if w == 32 else f" & 0x{(1 << w) - 1:x}u"
+    return f"""/* once per cycle, where f is set: the reciprocal of the normalised divisor (see iswhm_quot) */
+#if defined(__GNUC__)
+__attribute__((noinline))                  /* its own registers: the caller's loop state is dead here */
+#endif
+static void iswhm_div_prepare(uint32_t fw)
+{{
+    uint32_t fn = fw, r, q = 0u, k, top{decl_z};
+    if (fn == 0u) {{
+        W.div_v = 0u;
+{zero_z}        return;
+    }}
+{norm}    r = ~fn{mask};                  /* 2^{w} - 1 - fn < fn */
+    for (k = 0u; k < {w}u; ++k) {{      /* the low word of the dividend is all ones */
+        top = r >> 31;
+        r = (r << 1) | 1u;
+        q <<= 1;
+        if (top != 0u || r >= fn) {{
+            r -= fn;
+            q |= 1u;
+        }}
+    }}
+    W.div_v = q;
+{store_z}}}
+"""
+
+
+def _quot_c(w: int, wide: str, corrections: int) -> str:
+    """``iswhm_quot(U, fn)`` = floor(U / fn) for a normalised fn and U < fn * 2^w."""
+    return f"""/* floor(U / fn) for fn with its top bit (2^{w - 1}) set and U < fn * 2^{w}, from W.div_v = floor((2^{2 * w} - 1) / fn) - 2^{w}:
+   the estimate q = u1 + ((u1 * v) >> {w}) is at most {corrections} below the quotient and never above it
+   (docs/tables.md), so at most {corrections} correction step(s) on the exact remainder */
+static uint32_t iswhm_quot({wide} u, uint32_t fn)
+{{
+    const uint32_t u1 = (uint32_t)(u >> {w}u);
+    uint32_t q = u1 + (uint32_t)((({wide})u1 * W.div_v) >> {w}u), k;
+    {wide} r = u - ({wide})q * fn;
+    for (k = 0u; k < {corrections}u && r >= fn; ++k) {{
+        ++q;
+        r -= fn;
+    }}
+    return q;
+}}
+"""
+
+
 class CTarget:
     """What differs between targets in the generated C (base: unsigned fixed point Q(W-F).F)."""
 
@@ -44,6 +111,19 @@ class CTarget:
         return f"{int(raw)}u"
 
     def ops(self) -> str:
+        """iswhm_mul / iswhm_add and their helpers (emitted before the work buffer)."""
+        raise NotImplementedError
+
+    def div_fields(self) -> str:
+        """The work buffer's fields of the per-cycle division state (one declaration a line)."""
+        return "".join(f"    {x}\n" for x in DIV_FIELDS[self.target.kind])
+
+    def div_prepare(self, f: str = "(uint32_t)W.f") -> str:
+        """The line run where f is set (iswhm_evaluate): the per-cycle division state, or ''."""
+        return f"    iswhm_div_prepare({f});              /* reciprocal of f for the posteriors */\n" if DIV_FIELDS[self.target.kind] else ""
+
+    def div_ops(self) -> str:
+        """iswhm_div (and its per-cycle preparation), emitted after the work buffer it reads."""
         raise NotImplementedError
 
     def describe(self) -> str:
@@ -68,46 +148,27 @@ static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
 {{
     return (iswhm_word_t)(a + b);
 }}
+"""
 
-/* min(((d << F) + (f >> 1)) / f, ONE) in 32-bit words: restoring division of d * 2^F by f, then the
-   rounding term (r + f/2 >= f adds one); d >= 2f already gives a quotient above ONE */
+    def div_ops(self) -> str:
+        w, F = self.target.word_bits, self.target.frac_bits
+        return _reciprocal_c(w, True) + "\n" + _quot_c(w, self.wide, 3) + f"""
+/* min(((d << F) + (f >> 1)) / f, ONE); f must be W.f (the reciprocal is of W.f). d >= f gives at least ONE;
+   otherwise the quotient is floor(U / fn) with fn = f << z, U = (d << (F + z)) + ((f >> 1) << z) < fn * 2^{w} */
 static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
 {{
-    uint32_t q, r, k, top;
-    const uint32_t fw = f, dw = d;
+    const uint32_t z = W.div_z, fw = f, dw = d;
+    uint32_t q;
     if (fw == 0u) {{
         return 0u;
     }}
-    if (dw >= fw && dw - fw >= fw) {{
+    if (dw >= fw) {{
         return (iswhm_prob_t)ISWHM_ONE;
     }}
-    q = dw >= fw ? 1u : 0u;
-    r = q != 0u ? dw - fw : dw;
-{self._steps(F)}
-    if (q >= (uint32_t)ISWHM_ONE) {{
-        return (iswhm_prob_t)ISWHM_ONE;
-    }}
-    if (r >= fw - (fw >> 1)) {{
-        ++q;
-    }}
-    return (iswhm_prob_t)q;
+    q = iswhm_quot((({self.wide})dw << ({F}u + z)) + ((fw >> 1) << z), fw << z);
+    return (iswhm_prob_t)(q > (uint32_t)ISWHM_ONE ? (uint32_t)ISWHM_ONE : q);
 }}
 """
-
-
-    STEP = """        top = r >> 31;
-        r <<= 1;
-        q <<= 1;
-        if (top != 0u || r >= fw) {
-            r -= fw;
-            q |= 1u;
-        }
-"""
-
-    def _steps(self, F: int) -> str:
-        """F restoring-division steps, two per loop turn (one loop branch per two quotient bits)."""
-        odd = "    {\n" + self.STEP + "    }\n" if F % 2 else ""
-        return (f"{odd}    for (k = 0u; k < {F // 2}u; ++k) {{\n{self.STEP}{self.STEP}    }}").rstrip("\n")
 
 
 class Q31(Q15):
@@ -141,8 +202,10 @@ static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
 {
     return a + b;
 }
+"""
 
-static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
+    def div_ops(self) -> str:
+        return """static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
 {
     return f == 0.0f ? 0.0f : d / f;
 }
@@ -165,38 +228,51 @@ class Bfp32(CTarget):
         return f"{{0x{int(raw[0]):08x}u, {int(raw[1])}}}"
 
     def ops(self) -> str:
-        return """static const iswhm_word_t iswhm_one = {0x80000000u, -31};
+        # 32-bit forms of the contract's 64-bit mul and add (equal on normalised operands; the proof is in
+        # docs/tables.md and tests/test_c_arith.py checks them against the Python twin). Inlined where the
+        # compiler allows it: an 8-byte struct is returned through memory by an AAPCS call.
+        return """#if defined(__GNUC__)
+#define ISWHM_WORD_OP static inline __attribute__((always_inline))
+#else
+#define ISWHM_WORD_OP static
+#endif
+static const iswhm_word_t iswhm_one = {0x80000000u, -31};
 static const iswhm_word_t iswhm_zero = {0u, 0};
 
-/* s >= 2^62: keep the top 32 bits, round half up, renormalise on carry */
-static iswhm_word_t iswhm_round(uint64_t s, int32_t e)
+/* p = ma * mb >= 2^62: keep bits 63..32 (bit 63 set) or 62..31, round half up on the next bit; only the
+   second case can carry out (bits 62..31 all ones), to m = 2^31 one exponent up */
+ISWHM_WORD_OP iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
 {
     iswhm_word_t r;
-    const uint32_t sh = (uint32_t)(s >> 63) ? 32u : 31u;
-    uint64_t m = (s >> sh) + ((s >> (sh - 1u)) & 1u);
-    r.e = e + (int32_t)sh;
-    if (m == ((uint64_t)1u << 32)) {
-        m = (uint64_t)1u << 31;
+    uint64_t p;
+    uint32_t hi, lo;
+    if (a.m == 0u || b.m == 0u) {
+        return iswhm_zero;
+    }
+    p = (uint64_t)a.m * b.m;
+    hi = (uint32_t)(p >> 32);
+    lo = (uint32_t)p;
+    r.e = a.e + b.e + 32;
+    if (hi < 0x80000000u) {
+        hi = (hi << 1) | (lo >> 31);
+        lo <<= 1;
+        r.e -= 1;
+    }
+    r.m = hi + (lo >> 31);
+    if (r.m == 0u) {
+        r.m = 0x80000000u;
         r.e += 1;
     }
-    r.m = (uint32_t)m;
     return r;
 }
 
-static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
+/* a >= b (by exponent), d = ea - eb: the contract's 64-bit sum rounded to 32 bits is ma + (mb >> d) plus
+   the rounding bit t = bit d-1 of mb (d = 32: t = 1; d > 32: the result is a); a carry out of 32 bits
+   drops one more bit, whose value is then the rounding bit */
+ISWHM_WORD_OP iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
 {
-    const uint64_t p = (uint64_t)a.m * b.m;
-    if (p == 0u) {
-        return iswhm_zero;
-    }
-    return iswhm_round(p, a.e + b.e);
-}
-
-static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
-{
-    iswhm_word_t t;
-    int32_t d;
-    uint64_t lo;
+    iswhm_word_t r;
+    uint32_t d, h, t, s;
     if (a.m == 0u) {
         return b;
     }
@@ -204,32 +280,66 @@ static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
         return a;
     }
     if (a.e < b.e) {
-        t = a;
+        r = a;
         a = b;
-        b = t;
+        b = r;
     }
-    d = a.e - b.e;
-    lo = d >= 63 ? 0u : (((uint64_t)b.m << 31) >> d);
-    return iswhm_round(((uint64_t)a.m << 31) + lo, a.e - 31);
+    d = (uint32_t)a.e - (uint32_t)b.e;
+    if (d > 32u) {
+        return a;
+    }
+    if (d == 0u) {
+        h = b.m;
+        t = 0u;
+    } else {
+        t = b.m >> (d - 1u);
+        h = t >> 1;
+        t &= 1u;
+    }
+    s = a.m + h;
+    r.e = a.e;
+    if (s < h) {
+        t = s & 1u;
+        s = (s >> 1) | 0x80000000u;
+        r.e += 1;
+    }
+    r.m = s + t;
+    if (r.m == 0u) {
+        r.m = 0x80000000u;
+        r.e += 1;
+    }
+    return r;
 }
+"""
 
+    def div_prepare(self, f: str = "W.f.m") -> str:
+        return super().div_prepare(f)
+
+    def div_ops(self) -> str:
+        return _reciprocal_c(32, False) + "\n" + _quot_c(32, "uint64_t", 1) + """
+/* Q1.31 posterior: q = floor((md << 32) / mf) is in [2^31, 2^33), so s = ed - ef - 1 >= 0 always clamps to
+   2^31 and a shift by more than 33 always rounds to 0; otherwise round(q / 2^-s) half up, clamped to 2^31.
+   q = 2^32 + floor(((md - mf) << 32) / mf) when md >= mf. f must be W.f (the reciprocal is of W.f.m). */
 static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
 {
-    uint64_t q, r;
+    uint64_t q;
+    uint32_t top, sh;
     int32_t s;
     if (f.m == 0u || d.m == 0u) {
         return 0u;
     }
-    q = ((uint64_t)d.m << 32) / f.m;
     s = d.e - f.e - 1;
     if (s >= 0) {
-        r = q << (s < 2 ? s : 2);
-    } else if (s < -63) {
-        r = 0u;
-    } else {
-        r = (q + ((uint64_t)1u << (-s - 1))) >> -s;
+        return 0x80000000u;
     }
-    return r > 0x80000000u ? 0x80000000u : (uint32_t)r;
+    if (s < -33) {
+        return 0u;
+    }
+    sh = (uint32_t)-s;
+    top = d.m >= f.m ? 1u : 0u;
+    q = ((uint64_t)top << 32) | iswhm_quot((uint64_t)(top != 0u ? d.m - f.m : d.m) << 32, f.m);
+    q = (q + ((uint64_t)1u << (sh - 1u))) >> sh;
+    return q > 0x80000000u ? 0x80000000u : (uint32_t)q;
 }
 """
 
@@ -453,12 +563,14 @@ static struct {{
     iswhm_word_t pre[{M}_MAX_FANIN];
     iswhm_word_t suf[{M}_MAX_FANIN];
     iswhm_word_t f;
-    {obs_type} observed[{M}_N_VARS];
+{ct.div_fields()}    {obs_type} observed[{M}_N_VARS];
     uint8_t below_floor;
     uint8_t have_v;
     uint8_t have_d;
 }} W;
 
+/* ---- target {t.target.name}: posterior division (after the work buffer: it reads the per-cycle state) ---- */
+{ct.div_ops()}
 void iswhm_unobserve_all(void)
 {{
     uint32_t k;
@@ -532,7 +644,7 @@ iswhm_word_t iswhm_evaluate(void)
 {_upward_kernels(8)}
     }}
     W.f = W.v[{M}_ROOT];
-    {{
+{ct.div_prepare()}    {{
         const iswhm_word_t f = W.f;
         W.below_floor = (uint8_t){ct.below_floor};
     }}

@@ -204,12 +204,13 @@ class Tables:
 
     def ram_bytes(self) -> dict[str, int]:
         """Bytes of the evaluator's static work buffer: v[] (indicators are v[] words), d[], scratch, the
-        observed state per variable, scalars (f and three flags)."""
+        observed state per variable, scalars (f, the posterior division's per-cycle reciprocal state
+        (c_render.DIV_STATE_BYTES) and three flags)."""
         w = self.word_bytes
         obs = CTYPE_BYTES[ctype_for([-1, max((self.var_slot[v + 1] - self.var_slot[v] for v in range(self.n_vars)),
                                              default=1)])]
         return {"v": self.n_nodes * w, "d": self.n_nodes * w, "scratch": 2 * self.max_fanin * w,
-                "observed": self.n_vars * obs, "scalars": w + 3}
+                "observed": self.n_vars * obs, "scalars": w + {"fixed": 5, "bfp": 4}.get(self.target.kind, 0) + 3}
 
     def sizes(self) -> dict:
         flash, ram = self.flash_bytes(), self.ram_bytes()
