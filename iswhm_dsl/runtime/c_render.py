@@ -35,6 +35,17 @@ DIV_FIELDS = {"fixed": ("uint32_t div_v;", "uint8_t div_z;"), "bfp": ("uint32_t 
 DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}      # tables.ram_bytes counts them with the scalars
 
 
+_RECIPROCAL_STEP = """        t = fm - r;
+        q <<= 1;
+        if (r >= t) {
+            r -= t;
+            q |= 1u;
+        } else {
+            r += r + 1u;
+        }
+"""
+
+
 def _reciprocal_c(w: int, shift: bool) -> str:
     """``iswhm_div_prepare(fw)``: W.div_z = z (the shift normalising fw, when ``shift``) and W.div_v = v by
     w restoring-division steps of (2^w - 1 - fn) * 2^w + (2^w - 1) by fn (its high word is below fn)."""
@@ -49,25 +60,20 @@ def _reciprocal_c(w: int, shift: bool) -> str:
     mask = "" if w == 32 else f" & 0x{(1 << w) - 1:x}u"
     return f"""/* once per cycle, where f is set: the reciprocal of the normalised divisor (see iswhm_quot) */
 #if defined(__GNUC__)
-__attribute__((noinline))                  /* its own registers: the caller's loop state is dead here */
+__attribute__((noinline))                  /* once per cycle: out of iswhm_evaluate's register allocation */
 #endif
 static void iswhm_div_prepare(uint32_t fw)
 {{
-    uint32_t fn = fw, r, q = 0u, k, top{decl_z};
+    uint32_t fn = fw, fm, r, t, q = 0u, k{decl_z};
     if (fn == 0u) {{
         W.div_v = 0u;
 {zero_z}        return;
     }}
-{norm}    r = ~fn{mask};                  /* 2^{w} - 1 - fn < fn */
-    for (k = 0u; k < {w}u; ++k) {{      /* the low word of the dividend is all ones */
-        top = r >> 31;
-        r = (r << 1) | 1u;
-        q <<= 1;
-        if (top != 0u || r >= fn) {{
-            r -= fn;
-            q |= 1u;
-        }}
-    }}
+{norm}    r = ~fn{mask};                  /* the dividend's high word 2^{w} - 1 - fn < fn; its low word is all ones */
+    fm = fn - 1u;
+    /* a restoring step on r < fn: 2r + 1 >= fn iff r >= t = fn - 1 - r, then 2r + 1 - fn = r - t (no overflow) */
+    for (k = 0u; k < {w // 2}u; ++k) {{     /* two quotient bits a turn */
+{_RECIPROCAL_STEP}{_RECIPROCAL_STEP}    }}
     W.div_v = q;
 {store_z}}}
 """
