@@ -329,3 +329,10 @@ int main(void)
             z = 32 - x.bit_length() if name == "q31" else 0
             fn = x << z
             assert got[k, 1] == z and got[k, 0] == ((1 << 64) - 1) // fn - (1 << 32), x
+
+
+def test_division_state_bytes_match_the_fields():
+    """tables.DIV_STATE_BYTES (the RAM figure) counts exactly the fields c_render declares."""
+    from iswhm_dsl.runtime.tables import CTYPE_BYTES, DIV_STATE_BYTES
+    for kind, fields in c_render.DIV_FIELDS.items():
+        assert DIV_STATE_BYTES[kind] == sum(CTYPE_BYTES[f.split()[0]] for f in fields)

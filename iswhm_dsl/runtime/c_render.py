@@ -32,7 +32,7 @@ FORMAT = "iswhm-tables/1"
 # most 3 below it (1 below when U's low word is 0), so the exact quotient takes a bounded number of
 # correction steps on the exactly computed remainder.
 DIV_FIELDS = {"fixed": ("uint32_t div_v;", "uint8_t div_z;"), "bfp": ("uint32_t div_v;",), "float": ()}
-DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}      # tables.ram_bytes counts them with the scalars
+# (tables.DIV_STATE_BYTES counts these bytes in the RAM figure)
 
 
 _RECIPROCAL_STEP = """        t = fm - r;

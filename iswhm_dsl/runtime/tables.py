@@ -68,6 +68,8 @@ def ctype_for(values) -> str:
 
 
 CTYPE_BYTES = {"uint8_t": 1, "int8_t": 1, "uint16_t": 2, "int16_t": 2, "uint32_t": 4, "int32_t": 4}
+# the posterior division's per-cycle state in the work buffer, by target kind (c_render.DIV_FIELDS)
+DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}
 
 
 def c_identifier(name: str) -> str:
@@ -205,12 +207,12 @@ class Tables:
     def ram_bytes(self) -> dict[str, int]:
         """Bytes of the evaluator's static work buffer: v[] (indicators are v[] words), d[], scratch, the
         observed state per variable, scalars (f, the posterior division's per-cycle reciprocal state
-        (c_render.DIV_STATE_BYTES) and three flags)."""
+        (DIV_STATE_BYTES) and three flags)."""
         w = self.word_bytes
         obs = CTYPE_BYTES[ctype_for([-1, max((self.var_slot[v + 1] - self.var_slot[v] for v in range(self.n_vars)),
                                              default=1)])]
         return {"v": self.n_nodes * w, "d": self.n_nodes * w, "scratch": 2 * self.max_fanin * w,
-                "observed": self.n_vars * obs, "scalars": w + {"fixed": 5, "bfp": 4}.get(self.target.kind, 0) + 3}
+                "observed": self.n_vars * obs, "scalars": w + DIV_STATE_BYTES[self.target.kind] + 3}
 
     def sizes(self) -> dict:
         flash, ram = self.flash_bytes(), self.ram_bytes()
