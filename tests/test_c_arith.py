@@ -320,7 +320,8 @@ int main(void)
 """ % ("z = W.div_z;" if name == "q31" else "")
         (tmp_path / "r.c").write_text(src)
         exe = tmp_path / "r"
-        r = subprocess.run([gcc, *GCC_FLAGS, "-Wno-unused-function", "-Wno-unused-const-variable", str(tmp_path / "r.c"), "-o", str(exe)], capture_output=True, text=True)
+        flags = [*GCC_FLAGS, "-Wno-unused-function", "-Wno-unused-const-variable"]    # mul/add/div unused here
+        r = subprocess.run([gcc, *flags, str(tmp_path / "r.c"), "-o", str(exe)], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         ff = f if name == "q31" else np.maximum(f, np.uint64(M31))
         r = subprocess.run([str(exe)], input=ff.astype(np.uint32).tobytes(), capture_output=True, timeout=60)

@@ -81,8 +81,8 @@ static void iswhm_div_prepare(uint32_t fw)
 
 def _quot_c(w: int, wide: str, corrections: int) -> str:
     """``iswhm_quot(U, fn)`` = floor(U / fn) for a normalised fn and U < fn * 2^w."""
-    return f"""/* floor(U / fn) for fn with its top bit (2^{w - 1}) set and U < fn * 2^{w}, from W.div_v = floor((2^{2 * w} - 1) / fn) - 2^{w}:
-   the estimate q = u1 + ((u1 * v) >> {w}) is at most {corrections} below the quotient and never above it
+    return f"""/* floor(U / fn) for fn with its top bit (2^{w - 1}) set and U < fn * 2^{w},
+   from W.div_v = floor((2^{2 * w} - 1) / fn) - 2^{w}: the estimate q = u1 + ((u1 * v) >> {w}) is at most {corrections} below the quotient and never above it
    (docs/tables.md), so at most {corrections} correction step(s) on the exact remainder */
 static uint32_t iswhm_quot({wide} u, uint32_t fn)
 {{
@@ -126,7 +126,9 @@ class CTarget:
 
     def div_prepare(self, f: str = "(uint32_t)W.f") -> str:
         """The line run where f is set (iswhm_evaluate): the per-cycle division state, or ''."""
-        return f"    iswhm_div_prepare({f});              /* reciprocal of f for the posteriors */\n" if DIV_FIELDS[self.target.kind] else ""
+        if not DIV_FIELDS[self.target.kind]:
+            return ""
+        return f"    iswhm_div_prepare({f});              /* reciprocal of f for the posteriors */\n"
 
     def div_ops(self) -> str:
         """iswhm_div (and its per-cycle preparation), emitted after the work buffer it reads."""
@@ -235,8 +237,8 @@ class Bfp32(CTarget):
 
     def ops(self) -> str:
         # 32-bit forms of the contract's 64-bit mul and add (equal on normalised operands; the proof is in
-        # docs/tables.md and tests/test_c_arith.py checks them against the Python twin). Inlined where the
-        # compiler allows it: an 8-byte struct is returned through memory by an AAPCS call.
+        # docs/tables.md and tests/test_c_arith.py checks them against the Python twin). always_inline under
+        # GNU C: called, the 8-byte struct would be returned through memory (AAPCS).
         return """#if defined(__GNUC__)
 #define ISWHM_WORD_OP static inline __attribute__((always_inline))
 #else
@@ -324,7 +326,7 @@ ISWHM_WORD_OP iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
     def div_ops(self) -> str:
         return _reciprocal_c(32, False) + "\n" + _quot_c(32, "uint64_t", 1) + """
 /* Q1.31 posterior: q = floor((md << 32) / mf) is in [2^31, 2^33), so s = ed - ef - 1 >= 0 always clamps to
-   2^31 and a shift by more than 33 always rounds to 0; otherwise round(q / 2^-s) half up, clamped to 2^31.
+   2^31 and a shift by sh = -s > 33 always rounds to 0; otherwise q / 2^sh rounded half up, clamped to 2^31.
    q = 2^32 + floor(((md - mf) << 32) / mf) when md >= mf. f must be W.f (the reciprocal is of W.f.m). */
 static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
 {
