@@ -247,19 +247,17 @@ class Bfp32(CTarget):
 static const iswhm_word_t iswhm_one = {0x80000000u, -31};
 static const iswhm_word_t iswhm_zero = {0u, 0};
 
-/* p = ma * mb >= 2^62: keep bits 63..32 (bit 63 set) or 62..31, round half up on the next bit; only the
-   second case can carry out (bits 62..31 all ones), to m = 2^31 one exponent up */
+/* p = ma * mb >= 2^62 for nonzero (normalised) mantissas, so hi == 0 iff an operand is 0; keep bits
+   63..32 (bit 63 set) or 62..31, round half up on the next bit; only the second case can carry out
+   (bits 62..31 all ones), to m = 2^31 one exponent up */
 ISWHM_WORD_OP iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
 {
     iswhm_word_t r;
-    uint64_t p;
-    uint32_t hi, lo;
-    if (a.m == 0u || b.m == 0u) {
+    const uint64_t p = (uint64_t)a.m * b.m;
+    uint32_t hi = (uint32_t)(p >> 32), lo = (uint32_t)p;
+    if (hi == 0u) {
         return iswhm_zero;
     }
-    p = (uint64_t)a.m * b.m;
-    hi = (uint32_t)(p >> 32);
-    lo = (uint32_t)p;
     r.e = a.e + b.e + 32;
     if (hi < 0x80000000u) {
         hi = (hi << 1) | (lo >> 31);
