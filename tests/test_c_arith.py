@@ -337,3 +337,43 @@ def test_division_state_bytes_match_the_fields():
     from iswhm_dsl.runtime.tables import CTYPE_BYTES, DIV_STATE_BYTES
     for kind, fields in c_render.DIV_FIELDS.items():
         assert DIV_STATE_BYTES[kind] == sum(CTYPE_BYTES[f.split()[0]] for f in fields)
+
+
+EXHAUSTIVE_Q15 = r"""
+/* every (d, f) pair of 16-bit words: iswhm_div against the contract's quotient written out */
+int main(void)
+{
+    uint32_t d, f, bad = 0u;
+    for (f = 0u; f < 65536u; ++f) {
+        W.f = (iswhm_word_t)f;
+%(prepare)s        for (d = 0u; d < 65536u; ++d) {
+            uint32_t want = f == 0u ? 0u : ((d << %(F)du) + (f >> 1)) / f;
+            if (want > (1u << %(F)du)) {
+                want = 1u << %(F)du;
+            }
+            if ((uint32_t)iswhm_div((iswhm_word_t)d, (iswhm_word_t)f) != want) {
+                ++bad;
+            }
+        }
+    }
+    printf("%%u\n", bad);
+    return 0;
+}
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["q15@14", "q15"])
+def test_q15_division_exhaustive(tmp_path, name):
+    """All 2^32 (d, f) pairs of q15 words: the reciprocal division equals the contract's formula."""
+    gcc = need_gcc()
+    target = get_target(name)
+    ct = c_render.c_target(target)
+    src = program(target).split("/* stdin:")[0] + EXHAUSTIVE_Q15 % {
+        "prepare": "        " + ct.div_prepare().lstrip(), "F": target.frac_bits}
+    (tmp_path / "x.c").write_text(src)
+    flags = [*GCC_FLAGS, "-Wno-unused-function", "-Wno-unused-const-variable"]
+    r = subprocess.run([gcc, *flags, str(tmp_path / "x.c"), "-o", str(tmp_path / "x")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run([str(tmp_path / "x")], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0 and r.stdout.strip() == "0", r.stdout
