@@ -50,7 +50,7 @@ def generate(name: str, tname: str, directory: Path, derivatives: str = "health"
 
 
 @pytest.mark.parametrize("name,tname,derivatives", [(n, t, "health") for n in ("rover", "alarm") for t in TARGETS]
-                         + [("rover", "q31@30", "all"), ("rover", "bfp32", "all")])
+                         + [("rover", t, "all") for t in TARGETS] + [("alarm", "q31@30", "all"), ("alarm", "bfp32", "all")])
 def test_generated_c_is_bit_exact_and_within_the_bound(name, tname, derivatives, tmp_path):
     model, cm, target, tables, tb, layout = generate(name, tname, tmp_path, derivatives)
     circuit = cm.circuit

@@ -157,7 +157,9 @@ def test_missing_and_extra_files_are_refused(copy, capsys):
 def test_hand_edited_evaluator_is_refused(copy, capsys):
     spec, d = copy
     path = d / "iswhm_eval.c"
-    path.write_text(path.read_text().replace("if (zeros > 1u)", "if (zeros > 2u)"))
+    text = path.read_text()
+    assert "if (zeros > 1u" in text
+    path.write_text(text.replace("if (zeros > 1u", "if (zeros > 2u"))
     status, found = verify_tables(spec, d, capsys)
     assert status == 1
     assert {"ISW704", "ISW711"} <= codes(found)

@@ -14,7 +14,8 @@ from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render
 from iswhm_dsl.runtime.fixedpoint import clamps_of
-from iswhm_dsl.runtime.tables import TablesError, build_tables, circuit_of, ctype_for, first_difference, leaves_first
+from iswhm_dsl.runtime.tables import (DERIVED_ARRAYS, TablesError, build_tables, circuit_of, ctype_for, first_difference,
+                                     leaves_first)
 from iswhm_dsl.runtime.targets import get_target
 
 ROVER = ROOT / "specs" / "rover" / "rover.yaml"
@@ -142,12 +143,19 @@ def test_leaves_first_keeps_the_inner_order_and_the_values(rover):
 def test_sizes_add_up(rover):
     t = make(rover, "bfp32")
     s = t.sizes()
-    assert s["ram"]["v"] == s["ram"]["d"] == t.n_nodes * 8
+    assert s["ram"]["v"] == t.n_v * 8 and s["ram"]["d"] == t.n_d * 8
+    assert t.n_v < t.n_nodes and t.n_d < t.n_nodes                   # slots by liveness, not one per node
     assert s["flash"]["param"] == len(t.param) * 8
     assert s["flash"]["child"] == len(t.child) * 2          # < 65536 nodes: uint16_t
     assert s["flash_total"] == sum(s["flash"].values()) and s["ram_total"] == sum(s["ram"].values())
     q15 = make(rover, "q15@14").sizes()
-    assert q15["ram"]["v"] == t.n_nodes * 2
+    assert q15["ram"]["v"] == t.n_v * 2
+
+
+@pytest.mark.parametrize("target", ["q31@30", "bfp32"])
+def test_rover_work_buffer_meets_issue_5(rover, target):
+    """Issue 5's budget for the rover: RAM <= 8 KB (the work buffer is all of .bss)."""
+    assert make(rover, target).sizes()["ram_total"] <= 8192
 
 
 def test_max_circuits_and_unfit_parameters_are_refused(rover):
@@ -192,10 +200,16 @@ def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, 
     served = {t.slot_node[s] for v in vars_ for s in range(t.var_slot[v], t.var_slot[v + 1])}
     need = _reaches(t, served)
     assert list(t.down) == [i for i in range(t.n_nodes - 1, -1, -1) if t.op[i] >= Op.ADD and need[i]]
-    for i, code in zip(t.down, t.down_code):
+    codes = [c for c, n in zip(t.dn_run_code, t.dn_run_n) for _ in range(n)]
+    assert len(codes) == len(t.down) and all(a != b for a, b in zip(t.dn_run_code, t.dn_run_code[1:]))
+    for i, code in zip(t.down, codes):
         kids = t.child[t.ofs[i]:t.ofs[i + 1]]
-        assert code & 0x7f == len(kids) and (code >> 7) & 1 == (t.op[i] == Op.MUL)
-        assert code >> 8 == sum(1 << j for j, c in enumerate(kids) if need[c] and t.op[c] != Op.PARAM)
+        needed = [j for j, c in enumerate(kids) if need[c] and t.op[c] != Op.PARAM]
+        if t.op[i] == Op.MUL and len(kids) >= 2:
+            assert code & 0x7f == len(kids) and (code >> 7) & 1 == 1
+            assert code >> 8 == sum(1 << j for j in needed)
+        else:                                            # ADD, or MUL of one child: the number of terms
+            assert code == len(needed)
         for c in kids:                                   # every parent of a needed node is scheduled
             if need[c] and t.op[c] >= Op.ADD:
                 assert c in t.down
@@ -206,9 +220,24 @@ def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, 
     text = c_render.render_tables_c(t, meta)
     back = c_render.parse_tables_c(text, t.var_names, t.var_states)
     assert back.derivatives == derivatives and back.down == t.down and first_difference(back, t) is None
-    head, sep, rest = text.partition(f"{t.model}_down_code[")
-    body_start = rest.index("{") + 1
-    first = rest[body_start:].split(",")[0].strip()
-    bad = head + sep + rest[:body_start] + " " + str(int(first) ^ 256) + rest[body_start + len(rest[body_start:].split(",")[0]):]
-    with pytest.raises(c_render.ParseError, match="down_code row 0"):
+
+
+def _flip_row(text: str, array: str, row: int, bit: int) -> str:
+    """The tables text with one bit of one row of an array flipped."""
+    head, sep, rest = text.partition(f"{array}[")
+    start = rest.index("{") + 1
+    end = rest.index("}", start)
+    values = rest[start:end].split(",")
+    old = values[row].strip()
+    values[row] = values[row].replace(old, str(int(old.rstrip("u")) ^ (1 << bit)), 1)
+    return head + sep + rest[:start] + ",".join(values) + rest[end:]
+
+
+@pytest.mark.parametrize("array", sorted(DERIVED_ARRAYS))
+def test_a_flipped_bit_in_a_derived_array_is_refused_with_its_row(rover, array):
+    t = make(rover, "bfp32")
+    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    row = len(getattr(t, array)) // 2
+    bad = _flip_row(text, f"{t.model}_{array}", row, 0)
+    with pytest.raises(c_render.ParseError, match=rf"{t.model}_{array} row {row}:"):
         c_render.parse_tables_c(bad, t.var_names, t.var_states)

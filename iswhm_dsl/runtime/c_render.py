@@ -19,7 +19,7 @@ import numpy as np
 
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, UP_ARRAYS, Tables, ctype_for
+from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, DOWN_ARRAYS, UP_ARRAYS, Tables, ctype_for
 
 FORMAT = "iswhm-tables/1"
 
@@ -252,6 +252,11 @@ UPWARD = {Op.ADD: "iswhm_add", Op.MUL: "iswhm_mul"}
 UNROLLED = (2, 3, 4)
 
 
+def _indent(text: str, n: int) -> str:
+    pad = " " * n
+    return "\n".join(pad + line if line else line for line in text.split("\n"))
+
+
 def _fold(fn: str, k: int) -> str:
     acc = "W.v[cp[0]]"
     for j in range(1, k):
@@ -277,59 +282,106 @@ def _upward_kernels(indent: int) -> str:
     return _indent(" else ".join(parts), indent)
 
 
-# The downward pass walks the pruned schedule (down[], root first): only nodes on a path to a served
-# indicator, and in each only the children whose bit is set in its mask mk get a term (no parameter ever
-# has its bit set). mk is consumed low bit first where a loop walks the children.
+# The downward pass walks runs of the pruned schedule (Tables.down_schedule, root first) with one kernel
+# per (op, fan-in), like the upward pass: per run its code (ADD: terms per node; MUL: fan-in | 1 << 7 |
+# mask << 8) and node count; per node its d slot (dn_self); the per-edge arrays are consumed in order,
+# vp over dn_vc (the v slots of a MUL node's children) and dp over dn_dc (one entry per term: the child's
+# d slot << 1 | first). Only the children with a term (bit set in the MUL mask mk, or listed for an ADD)
+# get one; no parameter ever does. Each kernel is the body of one node, run with di != 0 (a node whose d
+# is ZERO passes only ZERO terms: skipped), its entries at ep and its children's v slots at vp.
+def _term(mask: int, value: str) -> str:
+    return f"if ((mk & {mask}u) != 0u) {{\n    e = *ep++;\n    t = {value};\n    ISWHM_PUT(e, t);\n}}"
+
+
+_MUL3 = ("/* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */\n"
+         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\n"
+         "if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {\n"
+         "    iswhm_mul_down(vp, ep, 3u, di, mk);\n} else {\n"
+         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, x2))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, x2))")
+                   + "\n" + _term(4, "iswhm_mul(di, iswhm_mul(x0, x1))"), 4) + "\n}")
+_MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3\n"
+         "   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */\n"
+         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\nx3 = W.v[vp[3]];\n"
+         "if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {\n"
+         "    iswhm_mul_down(vp, ep, 4u, di, mk);\n} else {\n"
+         "    if ((mk & 3u) != 0u) {\n        q = iswhm_mul(x2, x3);\n"
+         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, q))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, q))"), 8)
+         + "\n    }\n    if ((mk & 12u) != 0u) {\n        p = iswhm_mul(x0, x1);\n"
+         + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, x3))") + "\n" + _term(8, "iswhm_mul(di, iswhm_mul(p, x2))"), 8)
+         + "\n    }\n}")
+
+# (op, fan-in or None for any) -> (kernel name, word locals, node body)
 DOWNWARD = {
-    Op.ADD: ("for (j = a; j < b; ++j, mk >>= 1) {{\n    if ((mk & 1u) != 0u) {{\n        c = {m}_child[j];\n"
-             "        W.d[c] = iswhm_add(W.d[c], di);\n    }}\n}}"),
-    Op.MUL: ("if (b - a == 1u) {{\n    c = {m}_child[a];\n    W.d[c] = iswhm_add(W.d[c], di);\n"
-             "}} else if (b - a == 2u) {{                   /* other_0 = v[c1], other_1 = v[c0] */\n"
-             "    c = {m}_child[a];\n    e = {m}_child[a + 1u];\n"
-             "    if ((mk & 1u) != 0u) {{\n        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, W.v[e]));\n    }}\n"
-             "    if ((mk & 2u) != 0u) {{\n        W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, W.v[c]));\n    }}\n"
-             "}} else if (b - a == 3u) {{\n"
-             "    /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */\n"
-             "    c = {m}_child[a];\n    e = {m}_child[a + 1u];\n    g = {m}_child[a + 2u];\n"
-             "    x0 = W.v[c];\n    x1 = W.v[e];\n    x2 = W.v[g];\n"
-             "    if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {{\n        iswhm_mul_down(a, b, di, mk);\n"
-             "    }} else {{\n"
-             "        if ((mk & 1u) != 0u) {{\n            W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, iswhm_mul(x1, x2)));\n        }}\n"
-             "        if ((mk & 2u) != 0u) {{\n            W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, iswhm_mul(x0, x2)));\n        }}\n"
-             "        if ((mk & 4u) != 0u) {{\n            W.d[g] = iswhm_add(W.d[g], iswhm_mul(di, iswhm_mul(x0, x1)));\n        }}\n"
-             "    }}\n"
-             "}} else if (b - a == 4u) {{\n"
-             "    /* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3\n"
-             "       (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */\n"
-             "    c = {m}_child[a];\n    e = {m}_child[a + 1u];\n    g = {m}_child[a + 2u];\n    h = {m}_child[a + 3u];\n"
-             "    x0 = W.v[c];\n    x1 = W.v[e];\n    x2 = W.v[g];\n    x3 = W.v[h];\n"
-             "    if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {{\n"
-             "        iswhm_mul_down(a, b, di, mk);\n    }} else {{\n"
-             "        if ((mk & 3u) != 0u) {{\n            q = iswhm_mul(x2, x3);\n"
-             "            if ((mk & 1u) != 0u) {{\n                W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, iswhm_mul(x1, q)));\n            }}\n"
-             "            if ((mk & 2u) != 0u) {{\n                W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, iswhm_mul(x0, q)));\n            }}\n"
-             "        }}\n"
-             "        if ((mk & 12u) != 0u) {{\n            p = iswhm_mul(x0, x1);\n"
-             "            if ((mk & 4u) != 0u) {{\n                W.d[g] = iswhm_add(W.d[g], iswhm_mul(di, iswhm_mul(p, x3)));\n            }}\n"
-             "            if ((mk & 8u) != 0u) {{\n                W.d[h] = iswhm_add(W.d[h], iswhm_mul(di, iswhm_mul(p, x2)));\n            }}\n"
-             "        }}\n"
-             "    }}\n"
-             "}} else {{\n    iswhm_mul_down(a, b, di, mk);\n}}"),
+    (Op.ADD, None): ("add", "", "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"),
+    (Op.MUL, 2): ("mul2", "x0, x1, t", "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
+                  + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
+    (Op.MUL, 3): ("mul3", "x0, x1, x2, t", _MUL3),
+    (Op.MUL, 4): ("mul4", "x0, x1, x2, x3, p, q, t", _MUL4),
+    (Op.MUL, None): ("mul", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
 }
 
 
-def _indent(text: str, n: int) -> str:
-    pad = " " * n
-    return "\n".join(pad + line if line else line for line in text.split("\n"))
+def _downward_kernel(key, t: Tables) -> str:
+    """One run function: the kernel's body for each of the run's cnt nodes whose d is not ZERO; every node
+    moves dp past its terms and (MUL) vp past its children, and clears its d slot (see ISWHM_PUT)."""
+    op, k = key
+    name, words, body = DOWNWARD[key]
+    sl, vc, dc = ctype_for(t.dn_self), ctype_for(t.dn_vc), ctype_for(t.dn_dc)
+    params = "uint32_t n" if op == Op.ADD else ("uint32_t n, uint32_t mk" if k is None else "uint32_t mk")
+    uses_e = "e" in re.findall(r"\be\b", body)
+    ints = ", ".join(x for x in ("s", "j" if op == Op.ADD else "", "e" if uses_e else "") if x)
+    terms = "n" if op == Op.ADD else "iswhm_bits(mk)"
+    values = "" if op == Op.ADD else f"\n        vp += {'n' if k is None else str(k) + 'u'};"
+    vdecl = "" if op == Op.ADD else f"    const {vc} *vp = cur->vp;\n"
+    vsave = "" if op == Op.ADD else "    cur->vp = vp;\n"
+    wdecl = f"    iswhm_word_t di, {words};\n" if words else "    iswhm_word_t di;\n"
+    return f"""static void iswhm_down_{name}(iswhm_cursor_t *cur, uint32_t cnt, {params})
+{{
+    const {sl} *sp = cur->sp;
+{vdecl}    const {dc} *dp = cur->dp;
+    const {dc} *ep;
+    const uint32_t nt = {terms};
+    uint32_t {ints};
+{wdecl}    for (; cnt != 0u; --cnt) {{
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {{
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+{_indent(body, 12)}
+        }}
+        dp += nt;{values}
+    }}
+    cur->sp = sp;
+{vsave}    cur->dp = dp;
+}}
+"""
 
 
-def _switch(table: dict, m: str, indent: int) -> str:
+def _put_macro(t: Tables) -> str:
+    """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (d slot << 1 | first). The slot
+    is ZERO until its first term, so adding is always exact; where add is a call (bfp32, float32) the
+    first term is stored instead (add(ZERO, t) = t bit for bit), where it is one instruction (q formats)
+    the test would cost more than it saves."""
+    if t.target.kind == "fixed":
+        return "#define ISWHM_PUT(e, t) (W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)))\n"
+    return ("#define ISWHM_PUT(e, t) \\\n    do { \\\n        if (((e) & 1u) != 0u) { \\\n"
+            "            W.d[(e) >> 1] = (t); \\\n        } else { \\\n"
+            "            W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)); \\\n        } \\\n    } while (0)\n")
+
+
+def _downward_dispatch(indent: int) -> str:
+    """Per run: the kernel of its (op, fan-in)."""
     cases = []
-    for op, text in table.items():
-        body = _indent(text.format(m=m) + "\nbreak;", 4)
-        cases.append(f"case {int(op)}u: /* {op.name} */\n{{\n{body}\n}}")
-    cases.append("default:\n    break;")
-    return _indent("\n".join(cases), indent)
+    for (op, k), (name, _, _) in DOWNWARD.items():
+        if op == Op.ADD:
+            cases.append(("(code & 0x80u) == 0u", f"iswhm_down_{name}(&cur, cnt, n);"))
+        elif k is not None:
+            cases.append((f"n == {k}u", f"iswhm_down_{name}(&cur, cnt, code >> 8);"))
+        else:
+            cases.append((None, f"iswhm_down_{name}(&cur, cnt, n, code >> 8);"))
+    text = " else ".join(f"if ({cond}) {{\n    {call}\n}}" if cond else f"{{\n    {call}\n}}" for cond, call in cases)
+    return _indent(text, indent)
 
 
 # ---- files -------------------------------------------------------------------------------------------
@@ -360,11 +412,12 @@ def render_tables_c(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append(f"/* downward schedule: derivatives={t.derivatives} ({len(t.down)} of "
-               f"{sum(1 for o in t.op if o >= int(Op.ADD))} inner nodes) */\n")
-    for name in ("down", "down_code"):
+               f"{sum(1 for o in t.op if o >= int(Op.ADD))} inner nodes, {len(t.dn_dc)} terms, d[{t.n_d}]) */\n")
+    for name in DOWN_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
-    out.append(f"/* upward schedule: {len(t.up_run_n)} runs of (op, fan-in) over the inner nodes by level */\n")
+    out.append(f"/* upward schedule: {len(t.up_run_n)} runs of (op, fan-in) over the inner nodes by level, "
+               f"v[{t.n_v}] */\n")
     for name in UP_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
@@ -380,7 +433,10 @@ def render_tables_h(t: Tables, meta: dict) -> str:
              f"#define {M}_N_PARAMS {len(t.param)}u", f"#define {M}_N_VARS {t.n_vars}u",
              f"#define {M}_N_SLOTS {t.n_slots}u", f"#define {M}_N_HEALTH {len(t.health)}u",
              f"#define {M}_MAX_FANIN {t.max_fanin}u", f"#define {M}_ROOT {t.root}u",
-             f"#define {M}_N_DOWN {len(t.down)}u", f"#define {M}_N_UP_RUNS {len(t.up_run_n)}u", "",
+             f"#define {M}_N_DOWN {len(t.down)}u", f"#define {M}_N_UP_RUNS {len(t.up_run_n)}u",
+             f"#define {M}_N_DN_RUNS {len(t.dn_run_n)}u",
+             f"#define {M}_N_V {t.n_v}u", f"#define {M}_N_D {t.n_d}u",
+             f"#define {M}_ROOT_V {t.root_v}u", f"#define {M}_ROOT_D {t.root_d}u", "",
              "/* variables (index: name = state indices) */"]
     for v, name in enumerate(t.var_names):
         states = ", ".join(f"{k} {s}" for k, s in enumerate(t.var_states[v]))
@@ -390,7 +446,7 @@ def render_tables_h(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines.append(f"extern const iswhm_word_t {m}_param[{max(len(t.param), 1)}];")
-    for name in ("slot_node", "var_slot", "clamp", "health", "down", "down_code") + UP_ARRAYS:
+    for name in ("slot_node", "var_slot", "clamp", "health") + DOWN_ARRAYS + UP_ARRAYS:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines += [f"extern const uint32_t {m}_floor_raw;", "", f"#endif /* {M}_TABLES_H */", ""]
@@ -437,6 +493,8 @@ def render_eval_c(t: Tables, meta: dict) -> str:
     ct = c_target(t.target)
     m, M = t.model, t.model.upper()
     obs_type = ctype_for([-1, max((t.var_slot[v + 1] - t.var_slot[v] for v in range(t.n_vars)), default=1)])
+    vc_type, dc_type, sl_type, mask_bits = ctype_for(t.dn_vc), ctype_for(t.dn_dc), ctype_for(t.dn_self), t.max_fanin
+    kernels = "\n".join(_downward_kernel(key, t) for key in DOWNWARD)
     return f"""{banner("iswhm_eval.c", meta)}#include "iswhm_eval.h"
 #include "{m}_tables.h"
 
@@ -446,10 +504,12 @@ def render_eval_c(t: Tables, meta: dict) -> str:
 #define ISWHM_P {M}_N_PARAMS                      /* nodes 0 .. P-1: parameters */
 #define ISWHM_L ({M}_N_PARAMS + {M}_N_SLOTS)       /* nodes P .. L-1: indicators by slot; L ..: inner */
 {ct.ops()}
-/* ---- the one static work buffer, sized from the tables ---- */
+/* ---- the one static work buffer, sized from the tables ----
+   v: parameters, indicators, then inner values in slots shared by liveness; d: slot 0 is never written
+   (reads as ZERO: unserved indicators), the others shared by liveness (docs/tables.md, work buffer) */
 static struct {{
-    iswhm_word_t v[{M}_N_NODES];
-    iswhm_word_t d[{M}_N_NODES];
+    iswhm_word_t v[{M}_N_V];
+    iswhm_word_t d[{M}_N_D];
     iswhm_word_t pre[{M}_MAX_FANIN];
     iswhm_word_t suf[{M}_MAX_FANIN];
     iswhm_word_t f;
@@ -481,6 +541,7 @@ void iswhm_init(void)
     for (k = 0u; k < ISWHM_P; ++k) {{
         W.v[k] = {m}_param[k];
     }}
+    W.d[0] = ISWHM_ZERO;
     iswhm_unobserve_all();
 }}
 
@@ -521,7 +582,7 @@ int iswhm_unobserve(uint32_t var)
 
 iswhm_word_t iswhm_evaluate(void)
 {{
-    const {ctype_for(t.up_node)} *np = {m}_up_node;
+    const {ctype_for(t.up_out)} *np = {m}_up_out;
     const {ctype_for(t.up_child)} *cp = {m}_up_child;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
@@ -531,7 +592,7 @@ iswhm_word_t iswhm_evaluate(void)
         n = {m}_up_run_n[r];
 {_upward_kernels(8)}
     }}
-    W.f = W.v[{M}_ROOT];
+    W.f = W.v[{M}_ROOT_V];
     {{
         const iswhm_word_t f = W.f;
         W.below_floor = (uint8_t){ct.below_floor};
@@ -541,45 +602,61 @@ iswhm_word_t iswhm_evaluate(void)
     return W.f;
 }}
 
-/* d[c_j] += d[i] * (product of the other children) for the children whose bit is set in mk, by the
-   contract's prefix/suffix folds: prefixes only up to the last such child, suffixes only down to the first */
-#if defined(__GNUC__)
-__attribute__((noinline))                  /* keeps the node loop's registers free */
-#endif
-static void iswhm_mul_down(uint32_t a, uint32_t b, iswhm_word_t di, uint32_t mk)
+/* The d slots. Invariant: a slot that holds no live derivative holds ZERO -- true when the pass starts
+   (every slot is cleared), and kept because a node's slot is cleared right after its d is read, when the
+   node is processed. A slot becomes live at its child's first term, which is stored: add(ZERO, t) = t
+   bit for bit in every target. A term that is exactly ZERO may be left out (add(x, 0) = x bit for bit):
+   a left-out first term leaves the slot at ZERO, which is the child's d in the contract's sequence
+   before any term (d starts at ZERO). So every live slot equals the contract's d of its node after the
+   same terms in the same order, and a node's d is complete when it is processed (its parents come first). */
+{_put_macro(t)}
+/* number of set bits of a mask (one turn per set bit: at most {mask_bits}) */
+static uint32_t iswhm_bits(uint32_t mk)
 {{
-    const uint32_t k = b - a;
-    uint32_t j, c, lo, hi, zeros = 0u, z = 0u;
-    iswhm_word_t other;
+    uint32_t n = 0u;
+    for (; mk != 0u; mk &= mk - 1u) {{
+        ++n;
+    }}
+    return n;
+}}
+
+/* d[c_j] += d[i] * (product of the other children) for the children whose bit is set in mk (their
+   entries at ep, in child order), by the contract's prefix/suffix folds: prefixes only up to the last
+   such child, suffixes only down to the first. A zero child makes every other term ZERO (left out). */
+#if defined(__GNUC__)
+__attribute__((noinline))                  /* keeps the run loops' registers free */
+#endif
+static void iswhm_mul_down(const {vc_type} *vp, const {dc_type} *ep, uint32_t k, iswhm_word_t di, uint32_t mk)
+{{
+    uint32_t j, e, lo, hi, zeros = 0u, z = 0u;
+    iswhm_word_t other, t;
     for (j = 0u; j < k; ++j) {{
-        if (ISWHM_IS_ZERO(W.v[{m}_child[a + j]])) {{
+        if (ISWHM_IS_ZERO(W.v[vp[j]])) {{
             ++zeros;
             z = j;
         }}
     }}
-    if (zeros > 1u) {{
-        return;                           /* every term is mul(d, 0) = 0 */
+    if (zeros > 1u || (zeros == 1u && ((mk >> z) & 1u) == 0u)) {{
+        return;                            /* every term is mul(d, 0) = 0 */
     }}
     if (zeros == 1u) {{                    /* only child z gets a nonzero term */
-        iswhm_word_t p = ISWHM_ZERO, s = ISWHM_ZERO;
-        if (((mk >> z) & 1u) == 0u) {{
-            return;
-        }}
+        iswhm_word_t p = ISWHM_ZERO, q = ISWHM_ZERO;
         if (z >= 1u) {{
-            p = W.v[{m}_child[a]];
+            p = W.v[vp[0]];
             for (j = 1u; j < z; ++j) {{
-                p = iswhm_mul(p, W.v[{m}_child[a + j]]);
+                p = iswhm_mul(p, W.v[vp[j]]);
             }}
         }}
         if (z + 1u < k) {{
-            s = W.v[{m}_child[a + k - 1u]];
+            q = W.v[vp[k - 1u]];
             for (j = k - 1u; j-- > z + 1u;) {{
-                s = iswhm_mul(W.v[{m}_child[a + j]], s);
+                q = iswhm_mul(W.v[vp[j]], q);
             }}
         }}
-        other = z == k - 1u ? p : (z == 0u ? s : iswhm_mul(p, s));
-        c = {m}_child[a + z];
-        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, other));
+        other = z == k - 1u ? p : (z == 0u ? q : iswhm_mul(p, q));
+        e = ep[iswhm_bits(mk & ((1u << z) - 1u))];   /* past the entries of the children before z */
+        t = iswhm_mul(di, other);
+        ISWHM_PUT(e, t);
         return;
     }}
     lo = 0u;
@@ -591,58 +668,61 @@ static void iswhm_mul_down(uint32_t a, uint32_t b, iswhm_word_t di, uint32_t mk)
         --hi;
     }}
     if (hi >= 1u) {{
-        W.pre[1] = W.v[{m}_child[a]];
+        W.pre[1] = W.v[vp[0]];
         for (j = 2u; j <= hi; ++j) {{
-            W.pre[j] = iswhm_mul(W.pre[j - 1u], W.v[{m}_child[a + j - 1u]]);
+            W.pre[j] = iswhm_mul(W.pre[j - 1u], W.v[vp[j - 1u]]);
         }}
     }}
     if (lo + 2u <= k) {{
-        W.suf[k - 2u] = W.v[{m}_child[a + k - 1u]];
+        W.suf[k - 2u] = W.v[vp[k - 1u]];
         for (j = k - 2u; j-- > lo;) {{
-            W.suf[j] = iswhm_mul(W.v[{m}_child[a + j + 1u]], W.suf[j + 1u]);
+            W.suf[j] = iswhm_mul(W.v[vp[j + 1u]], W.suf[j + 1u]);
         }}
     }}
     for (j = lo; j <= hi; ++j) {{
         if (((mk >> j) & 1u) == 0u) {{
             continue;                      /* no derivative needed below this child */
         }}
-        c = {m}_child[a + j];
         other = j == k - 1u ? W.pre[j] : (j == 0u ? W.suf[j] : iswhm_mul(W.pre[j], W.suf[j]));
-        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, other));
+        e = *ep++;
+        t = iswhm_mul(di, other);
+        ISWHM_PUT(e, t);
     }}
 }}
 
+/* where the downward runs are in the per-node and per-edge arrays */
+typedef struct {{
+    const {sl_type} *sp;
+    const {vc_type} *vp;
+    const {dc_type} *dp;
+}} iswhm_cursor_t;
+
+{kernels}
 void iswhm_differentiate(void)
 {{
-    uint32_t k, i, j, a, b, c, e, g, h, mk;
-    iswhm_word_t di, x0, x1, x2, x3, p, q;
+    iswhm_cursor_t cur;
+    uint32_t k, r, n, cnt, code;
     if (!W.have_v) {{
         (void)iswhm_evaluate();
     }}
-    for (i = ISWHM_P; i + 4u <= {M}_N_NODES; i += 4u) {{   /* four stores per turn (one STM) */
-        W.d[i] = ISWHM_ZERO;
-        W.d[i + 1u] = ISWHM_ZERO;
-        W.d[i + 2u] = ISWHM_ZERO;
-        W.d[i + 3u] = ISWHM_ZERO;
+    for (k = 1u; k + 4u <= {M}_N_D; k += 4u) {{   /* slot 0 is ZERO already; four stores per turn */
+        W.d[k] = ISWHM_ZERO;
+        W.d[k + 1u] = ISWHM_ZERO;
+        W.d[k + 2u] = ISWHM_ZERO;
+        W.d[k + 3u] = ISWHM_ZERO;
     }}
-    for (; i < {M}_N_NODES; ++i) {{
-        W.d[i] = ISWHM_ZERO;
+    for (; k < {M}_N_D; ++k) {{
+        W.d[k] = ISWHM_ZERO;
     }}
-    W.d[{M}_ROOT] = ISWHM_ONE;
-    for (k = 0u; k < {M}_N_DOWN; ++k) {{  /* the pruned schedule: nodes on a path to a served indicator */
-        i = {m}_down[k];
-        di = W.d[i];
-        if (ISWHM_IS_ZERO(di)) {{
-            continue;
-        }}
-        mk = {m}_down_code[k];
-        a = {m}_ofs[i];
-        b = a + (mk & 0x7fu);              /* fan-in */
-        j = 2u + ((mk >> 7) & 1u);         /* 2 ADD, 3 MUL */
-        mk >>= 8;                          /* bit j: child j needs a derivative */
-        switch (j) {{
-{_switch(DOWNWARD, m, 8)}
-        }}
+    W.d[{M}_ROOT_D] = ISWHM_ONE;
+    cur.sp = {m}_dn_self;
+    cur.vp = {m}_dn_vc;
+    cur.dp = {m}_dn_dc;
+    for (r = 0u; r < {M}_N_DN_RUNS; ++r) {{   /* runs of one kernel over the pruned schedule, root first */
+        code = {m}_dn_run_code[r];
+        cnt = {m}_dn_run_n[r];
+        n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+{_downward_dispatch(8)}
     }}
     W.have_d = 1u;
 }}
@@ -668,7 +748,7 @@ iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state)
     if (ISWHM_IS_ZERO(W.v[ISWHM_P + slot])) {{
         return ({ct.prob})0;
     }}
-    return iswhm_div(W.d[ISWHM_P + slot], W.f);
+    return iswhm_div(W.d[{m}_post_d[slot]], W.f);
 }}
 
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)
@@ -680,7 +760,7 @@ iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)
     if (!W.have_d) {{
         iswhm_differentiate();
     }}
-    return W.d[ISWHM_P + slot];
+    return W.d[{m}_post_d[slot]];
 }}
 
 iswhm_word_t iswhm_evidence_probability(void)
@@ -810,14 +890,17 @@ def _parse_params(body: str, target, name: str, line: int) -> list:
     return out
 
 
-_DEFINE = re.compile(r"#define\s+(\w+)_(N_NODES|N_EDGES|N_PARAMS|N_VARS|N_SLOTS|N_HEALTH|MAX_FANIN|ROOT|N_DOWN|N_UP_RUNS)\s+(\d+)u")
+_DEFINE = re.compile(r"#define\s+(\w+)_(N_NODES|N_EDGES|N_PARAMS|N_VARS|N_SLOTS|N_HEALTH|MAX_FANIN|ROOT|N_DOWN|N_UP_RUNS"
+                     r"|N_DN_RUNS|N_V|N_D|ROOT_V|ROOT_D)\s+(\d+)u")
 
 
 def header_problems(t: Tables, header: str) -> list[str]:
     """Where ``<model>_tables.h`` disagrees with the tables (its sizes size the work buffer)."""
     want = {"N_NODES": t.n_nodes, "N_EDGES": len(t.child), "N_PARAMS": len(t.param), "N_VARS": t.n_vars,
             "N_SLOTS": t.n_slots, "N_HEALTH": len(t.health), "MAX_FANIN": t.max_fanin, "ROOT": t.root,
-            "N_DOWN": len(t.down), "N_UP_RUNS": len(t.up_run_n)}
+            "N_DOWN": len(t.down), "N_UP_RUNS": len(t.up_run_n), "N_DN_RUNS": len(t.dn_run_n), "N_V": t.n_v,
+            "N_D": t.n_d,
+            "ROOT_V": t.root_v, "ROOT_D": t.root_d}
     got = {k: int(v) for _, k, v in _DEFINE.findall(header)}
     return [f"{t.model.upper()}_{k} is {got.get(k, 'missing')}, the tables need {v}" for k, v in want.items()
             if got.get(k) != v]

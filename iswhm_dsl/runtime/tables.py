@@ -15,14 +15,27 @@ slot_node  slots          indicator node of every (variable, state), variable-ma
 var_slot   vars + 1       first slot of each variable (states of v are var_slot[v] .. var_slot[v+1]-1)
 clamp      vars           clamped state of a flight-rule variable, -1 elsewhere
 health     health vars    variable indices of the health outputs (HEALTH variables; all when none)
-down       scheduled      the pruned downward schedule: inner nodes that need a derivative, root first
-down_code  scheduled      per scheduled node: fan-in (bits 0-6), 1 for MUL (bit 7), bit 8 + j set when
-                          its child j needs a derivative
 ========== ============== ==============================================================================
 
-``down``/``down_code`` are derived (:meth:`Tables.down_schedule`) from ``derivatives``: "health" serves
-the derivatives (posteriors, retracted marginals) of the health variables only, "all" those of every
-variable (contracts/fixedpoint.md, Amendments: the pruned downward pass).
+Derived arrays (the schedules the C walks, re-derived and compared by :func:`parse_tables_c`; v and d
+slots are the work-buffer words of :mod:`iswhm_dsl.runtime.work_buffer`):
+
+========== ============== ==============================================================================
+up_out     inner nodes    upward order (:attr:`Tables.up_order`): the v slot each position stores
+up_child   edges          the v slots of their children, concatenated
+up_run_*   runs           per run of one (op, fan-in): op, fan-in, node count
+dn_self    scheduled      the downward schedule (:attr:`Tables.down`, root first): each node's d slot
+dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms;
+                          MUL: fan-in (bits 0-6), 1 << 7, bit 8 + j set when child j receives a term)
+                          and the node count
+dn_vc      MUL children   per scheduled MUL node of fan-in >= 2 the v slots of all its children
+dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term
+post_d     slots          the d slot of every indicator slot (0: the ZERO word; unserved variables)
+========== ============== ==============================================================================
+
+The downward schedule is derived from ``derivatives``: "health" serves the derivatives (posteriors,
+retracted marginals) of the health variables only, "all" those of every variable (contracts/fixedpoint.md,
+Amendments: the pruned downward pass).
 
 Each integer array uses the narrowest C type its values fit (:func:`ctype_for`). :meth:`Tables.check`
 names the row of the first inconsistency; :func:`circuit_of` is the inverse (tables + the exact
@@ -39,13 +52,15 @@ import numpy as np
 from iswhm_dsl.compile.circuit import Circuit, Op, make_circuit
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.runtime.targets import Target
+from iswhm_dsl.runtime.work_buffer import DLayout, VLayout, d_layout, v_layout
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
-INT_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp", "health", "down", "down_code")
-UP_ARRAYS = ("up_node", "up_child", "up_run_op", "up_run_k", "up_run_n")
-DERIVED_ARRAYS = ("down", "down_code") + UP_ARRAYS     # schedules derived from the tables (checked on parse)
-INT_ARRAYS = INT_ARRAYS + UP_ARRAYS
-MAX_MASK_FANIN = 24                 # down_code is one 32-bit word per scheduled node (mask in bits 8-31)
+CANONICAL_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp", "health")
+DOWN_ARRAYS = ("dn_self", "dn_run_code", "dn_run_n", "dn_vc", "dn_dc", "post_d")
+UP_ARRAYS = ("up_out", "up_child", "up_run_op", "up_run_k", "up_run_n")
+DERIVED_ARRAYS = DOWN_ARRAYS + UP_ARRAYS     # schedules derived from the tables (checked on parse)
+INT_ARRAYS = CANONICAL_ARRAYS + DERIVED_ARRAYS
+MAX_MASK_FANIN = 24                 # dn_run_code is one 32-bit word per run (mask in bits 8-31)
 
 
 class TablesError(IswhmError):
@@ -136,61 +151,145 @@ class Tables:
                 need[i] = any(need[c] for c in self.child[self.ofs[i]:self.ofs[i + 1]])
         return need
 
-    def down_schedule(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
-        """(down, down_code): the needed inner nodes from the root down, and per node its fan-in | MUL << 7 |
-        needed-children mask << 8."""
-        cached = self.__dict__.get("_down")
-        if cached is None:
+    def kids(self, i: int) -> tuple[int, ...]:
+        return self.child[self.ofs[i]:self.ofs[i + 1]]
+
+    def _cached(self, key: str, make):
+        value = self.__dict__.get(key)
+        if value is None:
+            value = make()
+            object.__setattr__(self, key, value)
+        return value
+
+    @property
+    def down(self) -> tuple[int, ...]:
+        """The downward schedule: the needed inner nodes reachable from the root, from the root down
+        (stored order reversed). An unreachable node's d is identically ZERO: it is skipped, exactly."""
+        def make():
             need = self.needs()
-            down = tuple(i for i in range(self.n_nodes - 1, -1, -1) if self.op[i] >= _ADD and need[i])
-            mask = tuple((self.ofs[i + 1] - self.ofs[i]) | (int(self.op[i] == _MUL) << 7)
-                         | sum(1 << (8 + j) for j, c in enumerate(self.child[self.ofs[i]:self.ofs[i + 1]]) if need[c])
-                         for i in down)
-            cached = (down, mask)
-            object.__setattr__(self, "_down", cached)
-        return cached
+            reach = [False] * self.n_nodes
+            reach[self.root] = True
+            for i in range(self.n_nodes - 1, -1, -1):
+                if reach[i]:
+                    for c in self.kids(i):
+                        reach[c] = True
+            return tuple(i for i in range(self.n_nodes - 1, -1, -1) if self.op[i] >= _ADD and need[i] and reach[i])
+        return self._cached("_down", make)
 
-    def up_schedule(self) -> dict[str, tuple[int, ...]]:
-        """The upward pass as runs of equal kernels: inner nodes sorted by (level, op, fan-in, index),
-        level = 1 + the children's largest (leaves 0), so every child comes before its parent. Each
-        node's value is its own left fold, so any topological order gives the same v[] bit for bit.
+    def down_terms(self) -> list[list[int]]:
+        """Per scheduled node, the positions of its children that receive a derivative term."""
+        need = self.needs()
+        return [[j for j, c in enumerate(self.kids(i)) if need[c]] for i in self.down]
 
-        ``up_node`` (node per position), ``up_child`` (their children, concatenated), and per run of
-        consecutive nodes with one (op, fan-in): ``up_run_op``, ``up_run_k``, ``up_run_n``."""
-        cached = self.__dict__.get("_up")
-        if cached is None:
+    @property
+    def up_order(self) -> tuple[int, ...]:
+        """The upward order: inner nodes sorted by (level, op, fan-in, index), level = 1 + the
+        children's largest (leaves 0), so every child comes before its parent and nodes of one kernel
+        form long runs. Each node's value is its own left fold, so any topological order gives the same
+        values bit for bit."""
+        def make():
             level = [0] * self.n_nodes
             for i, o in enumerate(self.op):
                 if o >= _ADD:
-                    level[i] = 1 + max(level[c] for c in self.child[self.ofs[i]:self.ofs[i + 1]])
-            fan = [self.ofs[i + 1] - self.ofs[i] for i in range(self.n_nodes)]
-            order = sorted((i for i in range(self.n_nodes) if self.op[i] >= _ADD),
-                           key=lambda i: (level[i], self.op[i], fan[i], i))
+                    level[i] = 1 + max(level[c] for c in self.kids(i))
+            return tuple(sorted((i for i in range(self.n_nodes) if self.op[i] >= _ADD),
+                                key=lambda i: (level[i], self.op[i], len(self.kids(i)), i)))
+        return self._cached("_up_order", make)
+
+    def v_layout(self) -> VLayout:
+        """v slots (work_buffer.v_layout): persistent for the root and the children of scheduled MUL
+        nodes of fan-in >= 2 (the downward pass reads their values), shared by liveness for the other
+        inner values."""
+        def make():
+            keep = {self.root} | {c for i in self.down if self.op[i] == _MUL and len(self.kids(i)) >= 2
+                                  for c in self.kids(i)}
+            return v_layout(len(self.param) + self.n_slots, [self.kids(i) for i in range(self.n_nodes)],
+                            list(self.up_order), keep)
+        return self._cached("_v_layout", make)
+
+    def d_layout(self) -> DLayout:
+        """d slots (work_buffer.d_layout) for the nodes that receive a derivative; served indicators
+        keep theirs to the end."""
+        def make():
+            terms = [[self.kids(i)[j] for j in pos] for i, pos in zip(self.down, self.down_terms())]
+            keep = {self.slot_node[s] for s in range(self.n_slots)}
+            return d_layout(self.n_nodes, self.root, list(self.down), terms, keep)
+        return self._cached("_d_layout", make)
+
+    def down_schedule(self) -> dict[str, tuple[int, ...]]:
+        """The downward pass as the C walks it: per scheduled node ``dn_self`` (its d slot); per run of
+        consecutive nodes with one code (``dn_run_code``, ``dn_run_n``: code and node count), the code
+        being ADD: the number of terms (also a MUL of one child: its term is d[i] too); MUL: fan-in |
+        1 << 7 | needed-children mask << 8; per MUL node of fan-in >= 2 the v slots of all its children
+        (``dn_vc``, concatenated); per term the child's d slot << 1 | 1 when it is the child's first term
+        (``dn_dc``, concatenated); per indicator slot the d slot the posterior reads (``post_d``, 0 = the
+        never-written ZERO word)."""
+        def make():
+            vs, dl = self.v_layout().slot, self.d_layout()
+            self_slot, code, vc, dc = [], [], [], []
+            for i, pos, first in zip(self.down, self.down_terms(), dl.first):
+                kids = self.kids(i)
+                self_slot.append(dl.slot[i])
+                if self.op[i] == _MUL and len(kids) >= 2:
+                    code.append(len(kids) | 1 << 7 | sum(1 << (8 + j) for j in pos))
+                    vc.extend(vs[c] for c in kids)
+                else:
+                    code.append(len(pos))
+                dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
+            runs: list[list[int]] = []
+            for c in code:
+                if runs and runs[-1][0] == c:
+                    runs[-1][1] += 1
+                else:
+                    runs.append([c, 1])
+            post = [dl.slot[node] for node in self.slot_node]
+            return {"dn_self": tuple(self_slot), "dn_code": tuple(code), "dn_run_code": tuple(r[0] for r in runs),
+                    "dn_run_n": tuple(r[1] for r in runs), "dn_vc": tuple(vc), "dn_dc": tuple(dc),
+                    "post_d": tuple(post)}
+        return self._cached("_down_schedule", make)
+
+    def up_schedule(self) -> dict[str, tuple[int, ...]]:
+        """The upward pass as runs of equal kernels over :attr:`up_order`: ``up_out`` (the v slot each
+        position stores), ``up_child`` (the v slots of its children, concatenated), and per run of
+        consecutive nodes with one (op, fan-in): ``up_run_op``, ``up_run_k``, ``up_run_n``."""
+        def make():
+            vs = self.v_layout().slot
+            order = self.up_order
             runs: list[list[int]] = []
             for i in order:
-                if runs and runs[-1][0] == self.op[i] and runs[-1][1] == fan[i]:
+                k = len(self.kids(i))
+                if runs and runs[-1][0] == self.op[i] and runs[-1][1] == k:
                     runs[-1][2] += 1
                 else:
-                    runs.append([self.op[i], fan[i], 1])
-            cached = {"up_node": tuple(order),
-                      "up_child": tuple(c for i in order for c in self.child[self.ofs[i]:self.ofs[i + 1]]),
-                      "up_run_op": tuple(r[0] for r in runs), "up_run_k": tuple(r[1] for r in runs),
-                      "up_run_n": tuple(r[2] for r in runs)}
-            object.__setattr__(self, "_up", cached)
-        return cached
+                    runs.append([self.op[i], k, 1])
+            return {"up_out": tuple(vs[i] for i in order),
+                    "up_child": tuple(vs[c] for i in order for c in self.kids(i)),
+                    "up_run_op": tuple(r[0] for r in runs), "up_run_k": tuple(r[1] for r in runs),
+                    "up_run_n": tuple(r[2] for r in runs)}
+        return self._cached("_up", make)
 
     def __getattr__(self, name: str):
         if name in UP_ARRAYS:
             return self.up_schedule()[name]
+        if name in DOWN_ARRAYS or name == "dn_code":
+            return self.down_schedule()[name]
         raise AttributeError(name)
 
     @property
-    def down(self) -> tuple[int, ...]:
-        return self.down_schedule()[0]
+    def n_v(self) -> int:
+        return self.v_layout().n_slots
 
     @property
-    def down_code(self) -> tuple[int, ...]:
-        return self.down_schedule()[1]
+    def n_d(self) -> int:
+        return self.d_layout().n_slots
+
+    @property
+    def root_v(self) -> int:
+        return self.v_layout().slot[self.root]
+
+    @property
+    def root_d(self) -> int:
+        return self.d_layout().slot[self.root]
 
     @property
     def word_bytes(self) -> int:
@@ -203,12 +302,12 @@ class Tables:
         return out
 
     def ram_bytes(self) -> dict[str, int]:
-        """Bytes of the evaluator's static work buffer: v[] (indicators are v[] words), d[], scratch, the
-        observed state per variable, scalars (f and three flags)."""
+        """Bytes of the evaluator's static work buffer: v[] and d[] (slots by liveness, :meth:`v_layout`,
+        :meth:`d_layout`), scratch, the observed state per variable, scalars (f and three flags)."""
         w = self.word_bytes
         obs = CTYPE_BYTES[ctype_for([-1, max((self.var_slot[v + 1] - self.var_slot[v] for v in range(self.n_vars)),
                                              default=1)])]
-        return {"v": self.n_nodes * w, "d": self.n_nodes * w, "scratch": 2 * self.max_fanin * w,
+        return {"v": self.n_v * w, "d": self.n_d * w, "scratch": 2 * self.max_fanin * w,
                 "observed": self.n_vars * obs, "scalars": w + 3}
 
     def sizes(self) -> dict:

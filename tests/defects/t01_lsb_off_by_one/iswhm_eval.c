@@ -72,10 +72,12 @@ static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
     return (iswhm_prob_t)q;
 }
 
-/* ---- the one static work buffer, sized from the tables ---- */
+/* ---- the one static work buffer, sized from the tables ----
+   v: parameters, indicators, then inner values in slots shared by liveness; d: slot 0 is never written
+   (reads as ZERO: unserved indicators), the others shared by liveness (docs/tables.md, work buffer) */
 static struct {
-    iswhm_word_t v[PUMP_N_NODES];
-    iswhm_word_t d[PUMP_N_NODES];
+    iswhm_word_t v[PUMP_N_V];
+    iswhm_word_t d[PUMP_N_D];
     iswhm_word_t pre[PUMP_MAX_FANIN];
     iswhm_word_t suf[PUMP_MAX_FANIN];
     iswhm_word_t f;
@@ -107,6 +109,7 @@ void iswhm_init(void)
     for (k = 0u; k < ISWHM_P; ++k) {
         W.v[k] = pump_param[k];
     }
+    W.d[0] = ISWHM_ZERO;
     iswhm_unobserve_all();
 }
 
@@ -147,7 +150,7 @@ int iswhm_unobserve(uint32_t var)
 
 iswhm_word_t iswhm_evaluate(void)
 {
-    const uint8_t *np = pump_up_node;
+    const uint8_t *np = pump_up_out;
     const uint8_t *cp = pump_up_child;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
@@ -201,7 +204,7 @@ iswhm_word_t iswhm_evaluate(void)
             }
         }
     }
-    W.f = W.v[PUMP_ROOT];
+    W.f = W.v[PUMP_ROOT_V];
     {
         const iswhm_word_t f = W.f;
         W.below_floor = (uint8_t)(ISWHM_IS_ZERO(f) || (f) < ISWHM_FLOOR_RAW);
@@ -211,45 +214,62 @@ iswhm_word_t iswhm_evaluate(void)
     return W.f;
 }
 
-/* d[c_j] += d[i] * (product of the other children) for the children whose bit is set in mk, by the
-   contract's prefix/suffix folds: prefixes only up to the last such child, suffixes only down to the first */
-#if defined(__GNUC__)
-__attribute__((noinline))                  /* keeps the node loop's registers free */
-#endif
-static void iswhm_mul_down(uint32_t a, uint32_t b, iswhm_word_t di, uint32_t mk)
+/* The d slots. Invariant: a slot that holds no live derivative holds ZERO -- true when the pass starts
+   (every slot is cleared), and kept because a node's slot is cleared right after its d is read, when the
+   node is processed. A slot becomes live at its child's first term, which is stored: add(ZERO, t) = t
+   bit for bit in every target. A term that is exactly ZERO may be left out (add(x, 0) = x bit for bit):
+   a left-out first term leaves the slot at ZERO, which is the child's d in the contract's sequence
+   before any term (d starts at ZERO). So every live slot equals the contract's d of its node after the
+   same terms in the same order, and a node's d is complete when it is processed (its parents come first). */
+#define ISWHM_PUT(e, t) (W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)))
+
+/* number of set bits of a mask (one turn per set bit: at most 3) */
+static uint32_t iswhm_bits(uint32_t mk)
 {
-    const uint32_t k = b - a;
-    uint32_t j, c, lo, hi, zeros = 0u, z = 0u;
-    iswhm_word_t other;
+    uint32_t n = 0u;
+    for (; mk != 0u; mk &= mk - 1u) {
+        ++n;
+    }
+    return n;
+}
+
+/* d[c_j] += d[i] * (product of the other children) for the children whose bit is set in mk (their
+   entries at ep, in child order), by the contract's prefix/suffix folds: prefixes only up to the last
+   such child, suffixes only down to the first. A zero child makes every other term ZERO (left out). */
+#if defined(__GNUC__)
+__attribute__((noinline))                  /* keeps the run loops' registers free */
+#endif
+static void iswhm_mul_down(const uint8_t *vp, const uint8_t *ep, uint32_t k, iswhm_word_t di, uint32_t mk)
+{
+    uint32_t j, e, lo, hi, zeros = 0u, z = 0u;
+    iswhm_word_t other, t;
     for (j = 0u; j < k; ++j) {
-        if (ISWHM_IS_ZERO(W.v[pump_child[a + j]])) {
+        if (ISWHM_IS_ZERO(W.v[vp[j]])) {
             ++zeros;
             z = j;
         }
     }
-    if (zeros > 1u) {
-        return;                           /* every term is mul(d, 0) = 0 */
+    if (zeros > 1u || (zeros == 1u && ((mk >> z) & 1u) == 0u)) {
+        return;                            /* every term is mul(d, 0) = 0 */
     }
     if (zeros == 1u) {                    /* only child z gets a nonzero term */
-        iswhm_word_t p = ISWHM_ZERO, s = ISWHM_ZERO;
-        if (((mk >> z) & 1u) == 0u) {
-            return;
-        }
+        iswhm_word_t p = ISWHM_ZERO, q = ISWHM_ZERO;
         if (z >= 1u) {
-            p = W.v[pump_child[a]];
+            p = W.v[vp[0]];
             for (j = 1u; j < z; ++j) {
-                p = iswhm_mul(p, W.v[pump_child[a + j]]);
+                p = iswhm_mul(p, W.v[vp[j]]);
             }
         }
         if (z + 1u < k) {
-            s = W.v[pump_child[a + k - 1u]];
+            q = W.v[vp[k - 1u]];
             for (j = k - 1u; j-- > z + 1u;) {
-                s = iswhm_mul(W.v[pump_child[a + j]], s);
+                q = iswhm_mul(W.v[vp[j]], q);
             }
         }
-        other = z == k - 1u ? p : (z == 0u ? s : iswhm_mul(p, s));
-        c = pump_child[a + z];
-        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, other));
+        other = z == k - 1u ? p : (z == 0u ? q : iswhm_mul(p, q));
+        e = ep[iswhm_bits(mk & ((1u << z) - 1u))];   /* past the entries of the children before z */
+        t = iswhm_mul(di, other);
+        ISWHM_PUT(e, t);
         return;
     }
     lo = 0u;
@@ -261,141 +281,263 @@ static void iswhm_mul_down(uint32_t a, uint32_t b, iswhm_word_t di, uint32_t mk)
         --hi;
     }
     if (hi >= 1u) {
-        W.pre[1] = W.v[pump_child[a]];
+        W.pre[1] = W.v[vp[0]];
         for (j = 2u; j <= hi; ++j) {
-            W.pre[j] = iswhm_mul(W.pre[j - 1u], W.v[pump_child[a + j - 1u]]);
+            W.pre[j] = iswhm_mul(W.pre[j - 1u], W.v[vp[j - 1u]]);
         }
     }
     if (lo + 2u <= k) {
-        W.suf[k - 2u] = W.v[pump_child[a + k - 1u]];
+        W.suf[k - 2u] = W.v[vp[k - 1u]];
         for (j = k - 2u; j-- > lo;) {
-            W.suf[j] = iswhm_mul(W.v[pump_child[a + j + 1u]], W.suf[j + 1u]);
+            W.suf[j] = iswhm_mul(W.v[vp[j + 1u]], W.suf[j + 1u]);
         }
     }
     for (j = lo; j <= hi; ++j) {
         if (((mk >> j) & 1u) == 0u) {
             continue;                      /* no derivative needed below this child */
         }
-        c = pump_child[a + j];
         other = j == k - 1u ? W.pre[j] : (j == 0u ? W.suf[j] : iswhm_mul(W.pre[j], W.suf[j]));
-        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, other));
+        e = *ep++;
+        t = iswhm_mul(di, other);
+        ISWHM_PUT(e, t);
     }
+}
+
+/* where the downward runs are in the per-node and per-edge arrays */
+typedef struct {
+    const uint8_t *sp;
+    const uint8_t *vp;
+    const uint8_t *dp;
+} iswhm_cursor_t;
+
+static void iswhm_down_add(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = n;
+    uint32_t s, j, e;
+    iswhm_word_t di;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            for (j = 0u; j < n; ++j) {
+                e = ep[j];
+                ISWHM_PUT(e, di);
+            }
+        }
+        dp += nt;
+    }
+    cur->sp = sp;
+    cur->dp = dp;
+}
+
+static void iswhm_down_mul2(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s, e;
+    iswhm_word_t di, x0, x1, t;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            /* other_0 = v[c1], other_1 = v[c0] */
+            x0 = W.v[vp[0]];
+            x1 = W.v[vp[1]];
+            if ((mk & 1u) != 0u) {
+                e = *ep++;
+                t = iswhm_mul(di, x1);
+                ISWHM_PUT(e, t);
+            }
+            if ((mk & 2u) != 0u) {
+                e = *ep++;
+                t = iswhm_mul(di, x0);
+                ISWHM_PUT(e, t);
+            }
+        }
+        dp += nt;
+        vp += 2u;
+    }
+    cur->sp = sp;
+    cur->vp = vp;
+    cur->dp = dp;
+}
+
+static void iswhm_down_mul3(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s, e;
+    iswhm_word_t di, x0, x1, x2, t;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */
+            x0 = W.v[vp[0]];
+            x1 = W.v[vp[1]];
+            x2 = W.v[vp[2]];
+            if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {
+                iswhm_mul_down(vp, ep, 3u, di, mk);
+            } else {
+                if ((mk & 1u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x1, x2));
+                    ISWHM_PUT(e, t);
+                }
+                if ((mk & 2u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x0, x2));
+                    ISWHM_PUT(e, t);
+                }
+                if ((mk & 4u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x0, x1));
+                    ISWHM_PUT(e, t);
+                }
+            }
+        }
+        dp += nt;
+        vp += 3u;
+    }
+    cur->sp = sp;
+    cur->vp = vp;
+    cur->dp = dp;
+}
+
+static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s, e;
+    iswhm_word_t di, x0, x1, x2, x3, p, q, t;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            /* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3
+               (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */
+            x0 = W.v[vp[0]];
+            x1 = W.v[vp[1]];
+            x2 = W.v[vp[2]];
+            x3 = W.v[vp[3]];
+            if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {
+                iswhm_mul_down(vp, ep, 4u, di, mk);
+            } else {
+                if ((mk & 3u) != 0u) {
+                    q = iswhm_mul(x2, x3);
+                    if ((mk & 1u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x1, q));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 2u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x0, q));
+                        ISWHM_PUT(e, t);
+                    }
+                }
+                if ((mk & 12u) != 0u) {
+                    p = iswhm_mul(x0, x1);
+                    if ((mk & 4u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(p, x3));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 8u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(p, x2));
+                        ISWHM_PUT(e, t);
+                    }
+                }
+            }
+        }
+        dp += nt;
+        vp += 4u;
+    }
+    cur->sp = sp;
+    cur->vp = vp;
+    cur->dp = dp;
+}
+
+static void iswhm_down_mul(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s;
+    iswhm_word_t di;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            iswhm_mul_down(vp, ep, n, di, mk);
+        }
+        dp += nt;
+        vp += n;
+    }
+    cur->sp = sp;
+    cur->vp = vp;
+    cur->dp = dp;
 }
 
 void iswhm_differentiate(void)
 {
-    uint32_t k, i, j, a, b, c, e, g, h, mk;
-    iswhm_word_t di, x0, x1, x2, x3, p, q;
+    iswhm_cursor_t cur;
+    uint32_t k, r, n, cnt, code;
     if (!W.have_v) {
         (void)iswhm_evaluate();
     }
-    for (i = ISWHM_P; i + 4u <= PUMP_N_NODES; i += 4u) {   /* four stores per turn (one STM) */
-        W.d[i] = ISWHM_ZERO;
-        W.d[i + 1u] = ISWHM_ZERO;
-        W.d[i + 2u] = ISWHM_ZERO;
-        W.d[i + 3u] = ISWHM_ZERO;
+    for (k = 1u; k + 4u <= PUMP_N_D; k += 4u) {   /* slot 0 is ZERO already; four stores per turn */
+        W.d[k] = ISWHM_ZERO;
+        W.d[k + 1u] = ISWHM_ZERO;
+        W.d[k + 2u] = ISWHM_ZERO;
+        W.d[k + 3u] = ISWHM_ZERO;
     }
-    for (; i < PUMP_N_NODES; ++i) {
-        W.d[i] = ISWHM_ZERO;
+    for (; k < PUMP_N_D; ++k) {
+        W.d[k] = ISWHM_ZERO;
     }
-    W.d[PUMP_ROOT] = ISWHM_ONE;
-    for (k = 0u; k < PUMP_N_DOWN; ++k) {  /* the pruned schedule: nodes on a path to a served indicator */
-        i = pump_down[k];
-        di = W.d[i];
-        if (ISWHM_IS_ZERO(di)) {
-            continue;
-        }
-        mk = pump_down_code[k];
-        a = pump_ofs[i];
-        b = a + (mk & 0x7fu);              /* fan-in */
-        j = 2u + ((mk >> 7) & 1u);         /* 2 ADD, 3 MUL */
-        mk >>= 8;                          /* bit j: child j needs a derivative */
-        switch (j) {
-        case 2u: /* ADD */
-        {
-            for (j = a; j < b; ++j, mk >>= 1) {
-                if ((mk & 1u) != 0u) {
-                    c = pump_child[j];
-                    W.d[c] = iswhm_add(W.d[c], di);
-                }
-            }
-            break;
-        }
-        case 3u: /* MUL */
-        {
-            if (b - a == 1u) {
-                c = pump_child[a];
-                W.d[c] = iswhm_add(W.d[c], di);
-            } else if (b - a == 2u) {                   /* other_0 = v[c1], other_1 = v[c0] */
-                c = pump_child[a];
-                e = pump_child[a + 1u];
-                if ((mk & 1u) != 0u) {
-                    W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, W.v[e]));
-                }
-                if ((mk & 2u) != 0u) {
-                    W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, W.v[c]));
-                }
-            } else if (b - a == 3u) {
-                /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */
-                c = pump_child[a];
-                e = pump_child[a + 1u];
-                g = pump_child[a + 2u];
-                x0 = W.v[c];
-                x1 = W.v[e];
-                x2 = W.v[g];
-                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {
-                    iswhm_mul_down(a, b, di, mk);
-                } else {
-                    if ((mk & 1u) != 0u) {
-                        W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, iswhm_mul(x1, x2)));
-                    }
-                    if ((mk & 2u) != 0u) {
-                        W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, iswhm_mul(x0, x2)));
-                    }
-                    if ((mk & 4u) != 0u) {
-                        W.d[g] = iswhm_add(W.d[g], iswhm_mul(di, iswhm_mul(x0, x1)));
-                    }
-                }
-            } else if (b - a == 4u) {
-                /* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3
-                   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */
-                c = pump_child[a];
-                e = pump_child[a + 1u];
-                g = pump_child[a + 2u];
-                h = pump_child[a + 3u];
-                x0 = W.v[c];
-                x1 = W.v[e];
-                x2 = W.v[g];
-                x3 = W.v[h];
-                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {
-                    iswhm_mul_down(a, b, di, mk);
-                } else {
-                    if ((mk & 3u) != 0u) {
-                        q = iswhm_mul(x2, x3);
-                        if ((mk & 1u) != 0u) {
-                            W.d[c] = iswhm_add(W.d[c], iswhm_mul(di, iswhm_mul(x1, q)));
-                        }
-                        if ((mk & 2u) != 0u) {
-                            W.d[e] = iswhm_add(W.d[e], iswhm_mul(di, iswhm_mul(x0, q)));
-                        }
-                    }
-                    if ((mk & 12u) != 0u) {
-                        p = iswhm_mul(x0, x1);
-                        if ((mk & 4u) != 0u) {
-                            W.d[g] = iswhm_add(W.d[g], iswhm_mul(di, iswhm_mul(p, x3)));
-                        }
-                        if ((mk & 8u) != 0u) {
-                            W.d[h] = iswhm_add(W.d[h], iswhm_mul(di, iswhm_mul(p, x2)));
-                        }
-                    }
-                }
-            } else {
-                iswhm_mul_down(a, b, di, mk);
-            }
-            break;
-        }
-        default:
-            break;
+    W.d[PUMP_ROOT_D] = ISWHM_ONE;
+    cur.sp = pump_dn_self;
+    cur.vp = pump_dn_vc;
+    cur.dp = pump_dn_dc;
+    for (r = 0u; r < PUMP_N_DN_RUNS; ++r) {   /* runs of one kernel over the pruned schedule, root first */
+        code = pump_dn_run_code[r];
+        cnt = pump_dn_run_n[r];
+        n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+        if ((code & 0x80u) == 0u) {
+            iswhm_down_add(&cur, cnt, n);
+        } else if (n == 2u) {
+            iswhm_down_mul2(&cur, cnt, code >> 8);
+        } else if (n == 3u) {
+            iswhm_down_mul3(&cur, cnt, code >> 8);
+        } else if (n == 4u) {
+            iswhm_down_mul4(&cur, cnt, code >> 8);
+        } else {
+            iswhm_down_mul(&cur, cnt, n, code >> 8);
         }
     }
     W.have_d = 1u;
@@ -422,7 +564,7 @@ iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state)
     if (ISWHM_IS_ZERO(W.v[ISWHM_P + slot])) {
         return (uint32_t)0;
     }
-    return iswhm_div(W.d[ISWHM_P + slot], W.f);
+    return iswhm_div(W.d[pump_post_d[slot]], W.f);
 }
 
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)
@@ -434,7 +576,7 @@ iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)
     if (!W.have_d) {
         iswhm_differentiate();
     }
-    return W.d[ISWHM_P + slot];
+    return W.d[pump_post_d[slot]];
 }
 
 iswhm_word_t iswhm_evidence_probability(void)

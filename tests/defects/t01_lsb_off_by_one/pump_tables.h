@@ -19,6 +19,11 @@
 #define PUMP_ROOT 122u
 #define PUMP_N_DOWN 72u
 #define PUMP_N_UP_RUNS 15u
+#define PUMP_N_DN_RUNS 18u
+#define PUMP_N_V 87u
+#define PUMP_N_D 15u
+#define PUMP_ROOT_V 74u
+#define PUMP_ROOT_D 1u
 
 /* variables (index: name = state indices) */
 /* 0: Cmd_pump = 0 off, 1 on */
@@ -40,9 +45,13 @@ extern const uint8_t pump_slot_node[18];
 extern const uint8_t pump_var_slot[10];
 extern const int8_t pump_clamp[9];
 extern const uint8_t pump_health[3];
-extern const uint8_t pump_down[72];
-extern const uint16_t pump_down_code[72];
-extern const uint8_t pump_up_node[75];
+extern const uint8_t pump_dn_self[72];
+extern const uint16_t pump_dn_run_code[18];
+extern const uint8_t pump_dn_run_n[18];
+extern const uint8_t pump_dn_vc[138];
+extern const uint8_t pump_dn_dc[108];
+extern const uint8_t pump_post_d[18];
+extern const uint8_t pump_up_out[75];
 extern const uint8_t pump_up_child[196];
 extern const uint8_t pump_up_run_op[15];
 extern const uint8_t pump_up_run_k[15];

@@ -1,0 +1,109 @@
+"""Work-buffer layout of the generated evaluator: which v[] and d[] word holds each node's value.
+
+The evaluator's RAM is two word arrays. Instead of one v word and one d word per node, words are
+slots assigned by liveness at table generation (docs/tables.md, "Work buffer"):
+
+* v[]: the leaves keep their rows (parameters 0 .. P-1, indicators P .. L-1: written by init and
+  observe, read by every pass). An inner node whose value is read after the upward pass (a child of a
+  scheduled MUL node: the downward pass forms the products of its siblings) or is the root gets a
+  *persistent* slot of its own. Every other inner value is an upward *temporary*: it lives from its
+  node's position in the upward order to its last reader's, and its slot is reused afterwards. A
+  node reads all its children before it stores its value, so a child whose last reader is the node
+  may hand its slot to the node itself.
+* d[]: only nodes that need a derivative get a slot. A d value lives from its first incoming term to
+  the step that processes its node (which reads it before writing its own children's terms, so a
+  child's first term may reuse the slot); a served indicator's lives to the end (the posteriors read
+  it). Slot 0 is never written: it reads as ZERO for the indicators that get no slot (unserved, or
+  unreachable from the root). The first term into a slot *stores* (add(ZERO, t) = t bit for bit), so
+  no slot is ever cleared.
+
+Free slots are handed out smallest first, so the layout is a pure function of the schedule
+(tests/test_work_buffer.py replays the generated schedules on slot numbers: every read finds the
+value it expects, so no live value is ever overwritten).
+"""
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass
+
+ZERO_SLOT = 0                        # d[0]: never written, reads as ZERO
+
+
+class _Slots:
+    """Slot numbers from ``first`` up; a freed slot is reused before a new one is opened."""
+
+    def __init__(self, first: int):
+        self.top = first
+        self.free: list[int] = []
+
+    def take(self) -> int:
+        if self.free:
+            return heapq.heappop(self.free)
+        self.top += 1
+        return self.top - 1
+
+    def give(self, slot: int) -> None:
+        heapq.heappush(self.free, slot)
+
+
+@dataclass(frozen=True)
+class VLayout:
+    slot: tuple[int, ...]            # v slot of every node
+    n_slots: int                     # words of v[]
+    n_persistent: int                # inner nodes with a slot of their own
+    peak_temporaries: int            # temporary slots (the largest live set of upward temporaries)
+
+
+def v_layout(n_leaves: int, kids: list, order: list[int], persistent: set[int]) -> VLayout:
+    """Slots for the upward pass in ``order`` (inner nodes, children first): leaves keep their row,
+    ``persistent`` inner nodes get L, L+1, ... in order, the others share slots above those by liveness."""
+    last: dict[int, int] = {}
+    for k, i in enumerate(order):
+        for c in kids[i]:
+            last[c] = k
+    inner_persistent = [i for i in order if i in persistent]
+    slot = list(range(n_leaves)) + [-1] * (len(kids) - n_leaves)
+    for k, i in enumerate(inner_persistent):
+        slot[i] = n_leaves + k
+    temps = _Slots(n_leaves + len(inner_persistent))
+    for k, i in enumerate(order):
+        for c in set(kids[i]):                       # values whose last reader is i: free before i stores
+            if c >= n_leaves and c not in persistent and last[c] == k:
+                temps.give(slot[c])
+        if i not in persistent:
+            slot[i] = temps.take()
+            if i not in last:                        # nobody reads it: its slot is free at once
+                temps.give(slot[i])
+    base = n_leaves + len(inner_persistent)
+    return VLayout(tuple(slot), temps.top, len(inner_persistent), temps.top - base)
+
+
+@dataclass(frozen=True)
+class DLayout:
+    slot: tuple[int, ...]            # d slot of every node that has one, ZERO_SLOT elsewhere
+    first: tuple[tuple[bool, ...], ...]   # per scheduled node, per needed child: is this its first term
+    n_slots: int                     # words of d[] (slot 0 included)
+
+
+def d_layout(n: int, root: int, down: list[int], terms: list[list[int]], keep: set[int]) -> DLayout:
+    """Slots for the downward pass over ``down`` (root first); ``terms[k]`` lists the children of
+    ``down[k]`` that receive a term, in order; ``keep``: nodes whose d is read after the pass."""
+    slots = _Slots(ZERO_SLOT + 1)
+    slot = [ZERO_SLOT] * n
+    slot[root] = slots.take()
+    seen = {root}
+    first = []
+    for k, i in enumerate(down):
+        if i not in keep:
+            slots.give(slot[i])                      # d[i] is read before its children's terms
+        marks = []
+        for c in terms[k]:
+            marks.append(c not in seen)
+            if c not in seen:
+                seen.add(c)
+                slot[c] = slots.take()
+        first.append(tuple(marks))
+    return DLayout(tuple(slot), tuple(first), slots.top)
+
+
+__all__ = ["DLayout", "VLayout", "ZERO_SLOT", "d_layout", "v_layout"]

@@ -1,0 +1,185 @@
+"""The evaluator's work buffer (runtime/work_buffer.py): v and d slots shared by liveness.
+
+Oracle: the generated schedules are replayed on slot numbers, each slot holding the name of the node
+whose value it has; every read must find the node the canonical tables (op/ofs/child) say it reads, so no
+live value is ever overwritten. The C run on evidence that exercises a skipped first term (a node with
+d = 0 whose term would have been a child's first) must equal the emulation bit for bit."""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_evidence, write_files
+from conftest import ROOT, pgmpy_network
+from iswhm_dsl.commands.tables import health_of
+from iswhm_dsl.compile.api import compile_model
+from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.loader import load
+from iswhm_dsl.runtime import c_render, telemetry
+from iswhm_dsl.runtime.fixedpoint import Plan, clamps_of, downward_raw, run_batch, upward_raw
+from iswhm_dsl.runtime.tables import build_tables, leaves_first
+from iswhm_dsl.runtime.targets import get_target
+from iswhm_dsl.runtime.work_buffer import ZERO_SLOT, d_layout, v_layout
+
+
+@lru_cache(maxsize=None)
+def network(name: str):
+    model = load(ROOT / "specs" / "rover" / "rover.yaml" if name == "rover" else pgmpy_network(name))
+    return model, compile_model(model).circuit
+
+
+def tables(name: str, target: str = "bfp32", derivatives: str = "health"):
+    model, circuit = network(name)
+    return build_tables(circuit, get_target(target), name, clamps_of(model), health_of(model), 0, derivatives)
+
+
+def replay_upward(t) -> dict[int, int]:
+    """v slot -> node after the upward pass, checking every read of the upward schedule."""
+    P, L = len(t.param), len(t.param) + t.n_slots
+    content = {s: s for s in range(L)}                     # leaves sit in their own rows
+    e = 0
+    for step, (node, out) in enumerate(zip(t.up_order, t.up_out)):
+        kids = t.kids(node)
+        for j, c in enumerate(kids):
+            slot = t.up_child[e + j]
+            assert content.get(slot) == c, f"step {step}: node {node} reads slot {slot} for child {c}"
+        e += len(kids)
+        assert L <= out < t.n_v, f"step {step}: stores into slot {out}"
+        content[out] = node
+    assert e == len(t.up_child)
+    runs = [(o, k) for o, k, n in zip(t.up_run_op, t.up_run_k, t.up_run_n) for _ in range(n)]
+    assert runs == [(t.op[i], len(t.kids(i))) for i in t.up_order]
+    return content
+
+
+def replay_downward(t, v_content: dict[int, int]) -> None:
+    """Replay the downward schedule on d slots: a node finds its own d where dn_self says, a first term
+    lands in a free slot, every later term in the slot that holds its child; the posteriors then read
+    their indicator's slot (or the never-written slot 0)."""
+    need = t.needs()
+    codes = [c for c, n in zip(t.dn_run_code, t.dn_run_n) for _ in range(n)]
+    live = {t.root_d: t.root}
+    seen = {t.root}
+    vp = dp = 0
+    for k, (node, code) in enumerate(zip(t.down, codes)):
+        kids = t.kids(node)
+        assert live.pop(t.dn_self[k], None) == node, f"step {k}: node {node} does not find its d"
+        if code & 0x80:
+            for j, c in enumerate(kids):                   # the MUL kernels read every child's value
+                assert v_content.get(t.dn_vc[vp + j]) == c, f"step {k}: v of child {c} was overwritten"
+            vp += len(kids)
+        for c in (c for c in kids if need[c]):
+            entry = t.dn_dc[dp]
+            dp += 1
+            slot, first = entry >> 1, entry & 1
+            assert slot != ZERO_SLOT and first == (c not in seen), f"step {k}: entry {entry} for child {c}"
+            if first:
+                assert slot not in live, f"step {k}: child {c}'s first term overwrites node {live.get(slot)}"
+                live[slot] = c
+                seen.add(c)
+            else:
+                assert live.get(slot) == c, f"step {k}: child {c}'s term finds {live.get(slot)}"
+    assert vp == len(t.dn_vc) and dp == len(t.dn_dc)
+    served = set(t.health) if t.derivatives == "health" else set(range(t.n_vars))
+    for v in range(t.n_vars):
+        for s in range(t.var_slot[v], t.var_slot[v + 1]):
+            node = t.slot_node[s]
+            if v in served and node in seen:
+                assert live.get(t.post_d[s]) == node, f"slot {s}: the posterior reads {t.post_d[s]}"
+            else:
+                assert t.post_d[s] == ZERO_SLOT
+
+
+@pytest.mark.parametrize("name,target,derivatives", [("rover", "bfp32", "health"), ("rover", "q31@30", "all"),
+                                                     ("alarm", "q15@14", "health"), ("alarm", "bfp32", "all")])
+def test_replayed_schedules_never_overwrite_a_live_value(name, target, derivatives):
+    t = tables(name, target, derivatives)
+    v_content = replay_upward(t)
+    assert v_content[t.root_v] == t.root
+    replay_downward(t, v_content)
+
+
+def test_layouts_are_tight_on_the_rover():
+    """Slots are shared: far fewer words than nodes (issue 5: bfp32 needs <= ~1000 words in all)."""
+    t = tables("rover", "bfp32")
+    need = t.needs()
+    assert t.n_d < sum(need) and t.n_v < t.n_nodes
+    assert t.n_v + t.n_d <= 1000
+    lay = t.v_layout()
+    assert lay.n_slots == len(t.param) + t.n_slots + lay.n_persistent + lay.peak_temporaries
+
+
+def test_v_layout_reuses_a_dying_child_slot_for_its_parent():
+    """Leaves 0, 1; node 2 = f(0, 1), node 3 = f(2), node 4 = f(3, 1) (root, kept): node 3 may take node 2's
+    slot (its only reader is node 3, read before the store); node 4 is persistent."""
+    kids = [(), (), (0, 1), (2,), (3, 1)]
+    lay = v_layout(2, kids, [2, 3, 4], {4})
+    assert lay.slot[4] == 2 and lay.slot[2] == lay.slot[3] == 3 and lay.n_slots == 4
+
+
+def test_d_layout_frees_a_node_slot_when_it_is_processed():
+    """Root 4 -> 3 -> 2 (a chain): each node's slot is free once its d is read, so its child takes it."""
+    lay = d_layout(5, 4, [4, 3, 2], [[3], [2], [0]], keep={0})
+    assert lay.slot[4] == lay.slot[3] == lay.slot[2] == lay.slot[0] == 1
+    assert lay.n_slots == 2 and lay.first == ((True,), (True,), (True,))
+
+
+def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
+    """Rows where a scheduled node has d = 0 while one of its terms would be a child's first term and
+    that child later gets a nonzero term (the case a stale slot would break)."""
+    c = leaves_first(circuit)                              # the tables' node numbering
+    plan = Plan(c, target, t.served_vars)
+    first_of = {}                                          # child -> the parent holding its first term
+    dp = 0
+    need = t.needs()
+    for node in t.down:
+        for ch in (ch for ch in t.kids(node) if need[ch]):
+            if t.dn_dc[dp] & 1:
+                first_of[ch] = node
+            dp += 1
+    rows = []
+    for r in range(len(ev)):
+        lam = []
+        for i in range(c.n_nodes):
+            if c.op[i] == Op.INDICATOR:
+                var, s = int(c.ind_var[i]), int(c.ind_state[i])
+                o = ev[r][var] if ev[r][var] >= 0 else clamps.get(var, -1)
+                lam.append(target.one if o < 0 or o == s else target.zero)
+            else:
+                lam.append(None)
+        v = upward_raw(plan, target, lam)
+        d = downward_raw(plan, target, v)
+        zero = (lambda x: x[0] == 0) if target.kind == "bfp" else (lambda x: x == 0)
+        if any(zero(d[p]) and not zero(d[ch]) for ch, p in first_of.items()):
+            rows.append(r)
+    return rows
+
+
+@pytest.mark.parametrize("target", ["bfp32", "q31@30"])
+def test_skipped_first_terms_leave_valid_slots_in_c(target, tmp_path):
+    """Evidence where a node with d = 0 is skipped although it holds a child's first term, and the
+    child's d is nonzero from a later parent: the C's d and posteriors equal the emulation's."""
+    model, circuit = network("rover")
+    t = tables("rover", target)
+    tg = get_target(target)
+    ev = sample_evidence(model, 60, seed=3)
+    rows = _skipped_first_rows(t, circuit, tg, ev, clamps_of(model))
+    assert len(rows) >= 5                                  # the case happens on realistic evidence
+    ev = np.concatenate([ev[rows], ev[rows[::-1]]])       # and runs twice, over stale slots
+    meta = {"model": t.model, "target": tg.name}
+    files = c_render.render_all(t, meta)
+    layout = telemetry.layout_for(t, 8)
+    files.update(telemetry.render_c(layout, t.model, c_render.banner("iswhm_telemetry", meta)))
+    write_files(tmp_path, files)
+    exe = compile_harness(tmp_path, t.model, t.n_vars, BATCH_HARNESS, "batch",
+                          ["iswhm_eval.c", f"{t.model}_tables.c", "iswhm_telemetry.c"])
+    raw = run_rows(exe, ev.astype(np.int16).tobytes())
+    want = run_batch(circuit, tg, ev, clamps_of(model), t.floor_raw, served=t.served_vars)
+    S = len(want["slots"])
+    rec = np.dtype([("f", want["f"].dtype), ("d", want["d"].dtype, (S,)), ("q", want["posterior"].dtype, (S,)),
+                    ("flag", "u1"), ("packet", "u1", (layout.n_bytes,))])
+    got = np.frombuffer(raw, dtype=rec)
+    assert got["d"].tobytes() == want["d"].tobytes()
+    assert got["q"].tobytes() == want["posterior"].tobytes()
