@@ -17,6 +17,8 @@ import re
 
 import numpy as np
 
+from dataclasses import dataclass
+
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, DOWN_ARRAYS, UP_ARRAYS, Tables, ctype_for
@@ -310,31 +312,53 @@ _MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; o
          + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, x3))") + "\n" + _term(8, "iswhm_mul(di, iswhm_mul(p, x2))"), 8)
          + "\n    }\n}")
 
-# (op, fan-in or None for any) -> (kernel name, word locals, node body)
+_MULJ = ("/* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero\n"
+         "   child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */\n"
+         "q = W.v[vp[n - 1u]];\nfor (i = n - 1u; i-- > j + 1u;) {\n    q = iswhm_mul(W.v[vp[i]], q);\n}\n"
+         "if (j >= 1u) {\n    p = W.v[vp[0]];\n    for (i = 1u; i < j; ++i) {\n        p = iswhm_mul(p, W.v[vp[i]]);\n    }\n"
+         "    q = j + 1u < n ? iswhm_mul(p, q) : p;\n}\n"
+         "t = iswhm_mul(di, q);\ne = ep[0];\nISWHM_PUT(e, t);")
+
+
+@dataclass(frozen=True)
+class DownKernel:
+    """One downward kernel: run over the nodes of a run whose (op, fan-in, mask) selects it."""
+
+    when: str | None                 # C condition on the run (n = code & 0x7f, mk = code >> 8); None: the rest
+    params: str                      # what the run passes: "n", "mk" or "n, mk"
+    step: str | None                 # how far vp moves per node (None: ADD, no values read)
+    ints: str                        # integer locals besides s
+    words: str                       # word locals besides di
+    body: str                        # one node with di != 0: its entries at ep, its children's v slots at vp
+    setup: str = ""                  # once per run
+
+
 DOWNWARD = {
-    (Op.ADD, None): ("add", "", "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"),
-    (Op.MUL, 2): ("mul2", "x0, x1, t", "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
-                  + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
-    (Op.MUL, 3): ("mul3", "x0, x1, x2, t", _MUL3),
-    (Op.MUL, 4): ("mul4", "x0, x1, x2, x3, p, q, t", _MUL4),
-    (Op.MUL, None): ("mul", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
+    "add": DownKernel("(code & 0x80u) == 0u", "n", None, "j, e", "",
+                      "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"),
+    "mul2": DownKernel("n == 2u", "mk", "2u", "e", "x0, x1, t",
+                       "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
+                       + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
+    "mul3": DownKernel("n == 3u", "mk", "3u", "e", "x0, x1, x2, t", _MUL3),
+    "mul4": DownKernel("n == 4u", "mk", "4u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
+    "mulj": DownKernel("(mk & (mk - 1u)) == 0u", "n, mk", "n", "i, j, e", "p, q, t", _MULJ,
+                       "for (j = 0u; ((mk >> j) & 1u) == 0u; ++j) {   /* the one needed child (mk != 0) */\n}\n"),
+    "mul": DownKernel(None, "n, mk", "n", "", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
 }
 
 
-def _downward_kernel(key, t: Tables) -> str:
+def _downward_kernel(name: str, t: Tables) -> str:
     """One run function: the kernel's body for each of the run's cnt nodes whose d is not ZERO; every node
     moves dp past its terms and (MUL) vp past its children, and clears its d slot (see ISWHM_PUT)."""
-    op, k = key
-    name, words, body = DOWNWARD[key]
+    k = DOWNWARD[name]
     sl, vc, dc = ctype_for(t.dn_self), ctype_for(t.dn_vc), ctype_for(t.dn_dc)
-    params = "uint32_t n" if op == Op.ADD else ("uint32_t n, uint32_t mk" if k is None else "uint32_t mk")
-    uses_e = "e" in re.findall(r"\be\b", body)
-    ints = ", ".join(x for x in ("s", "j" if op == Op.ADD else "", "e" if uses_e else "") if x)
-    terms = "n" if op == Op.ADD else "iswhm_bits(mk)"
-    values = "" if op == Op.ADD else f"\n        vp += {'n' if k is None else str(k) + 'u'};"
-    vdecl = "" if op == Op.ADD else f"    const {vc} *vp = cur->vp;\n"
-    vsave = "" if op == Op.ADD else "    cur->vp = vp;\n"
-    wdecl = f"    iswhm_word_t di, {words};\n" if words else "    iswhm_word_t di;\n"
+    params = ", ".join(f"uint32_t {x.strip()}" for x in k.params.split(","))
+    terms = "n" if k.step is None else "iswhm_bits(mk)"
+    values = "" if k.step is None else f"\n        vp += {k.step};"
+    vdecl = "" if k.step is None else f"    const {vc} *vp = cur->vp;\n"
+    vsave = "" if k.step is None else "    cur->vp = vp;\n"
+    ints = ", ".join(["s"] + ([k.ints] if k.ints else []))
+    words = ", ".join(["di"] + ([k.words] if k.words else []))
     return f"""static void iswhm_down_{name}(iswhm_cursor_t *cur, uint32_t cnt, {params})
 {{
     const {sl} *sp = cur->sp;
@@ -342,13 +366,14 @@ def _downward_kernel(key, t: Tables) -> str:
     const {dc} *ep;
     const uint32_t nt = {terms};
     uint32_t {ints};
-{wdecl}    for (; cnt != 0u; --cnt) {{
+    iswhm_word_t {words};
+{_indent(k.setup, 4)}    for (; cnt != 0u; --cnt) {{
         s = *sp++;
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {{
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
             ep = dp;
-{_indent(body, 12)}
+{_indent(k.body, 12)}
         }}
         dp += nt;{values}
     }}
@@ -371,16 +396,9 @@ def _put_macro(t: Tables) -> str:
 
 
 def _downward_dispatch(indent: int) -> str:
-    """Per run: the kernel of its (op, fan-in)."""
-    cases = []
-    for (op, k), (name, _, _) in DOWNWARD.items():
-        if op == Op.ADD:
-            cases.append(("(code & 0x80u) == 0u", f"iswhm_down_{name}(&cur, cnt, n);"))
-        elif k is not None:
-            cases.append((f"n == {k}u", f"iswhm_down_{name}(&cur, cnt, code >> 8);"))
-        else:
-            cases.append((None, f"iswhm_down_{name}(&cur, cnt, n, code >> 8);"))
-    text = " else ".join(f"if ({cond}) {{\n    {call}\n}}" if cond else f"{{\n    {call}\n}}" for cond, call in cases)
+    """Per run: the first kernel whose condition holds."""
+    calls = [(k.when, f"iswhm_down_{name}(&cur, cnt, {k.params});") for name, k in DOWNWARD.items()]
+    text = " else ".join(f"if ({when}) {{\n    {call}\n}}" if when else f"{{\n    {call}\n}}" for when, call in calls)
     return _indent(text, indent)
 
 
@@ -494,7 +512,7 @@ def render_eval_c(t: Tables, meta: dict) -> str:
     m, M = t.model, t.model.upper()
     obs_type = ctype_for([-1, max((t.var_slot[v + 1] - t.var_slot[v] for v in range(t.n_vars)), default=1)])
     vc_type, dc_type, sl_type, mask_bits = ctype_for(t.dn_vc), ctype_for(t.dn_dc), ctype_for(t.dn_self), t.max_fanin
-    kernels = "\n".join(_downward_kernel(key, t) for key in DOWNWARD)
+    kernels = "\n".join(_downward_kernel(name, t) for name in DOWNWARD)
     return f"""{banner("iswhm_eval.c", meta)}#include "iswhm_eval.h"
 #include "{m}_tables.h"
 
@@ -701,7 +719,7 @@ typedef struct {{
 void iswhm_differentiate(void)
 {{
     iswhm_cursor_t cur;
-    uint32_t k, r, n, cnt, code;
+    uint32_t k, r, n, mk, cnt, code;
     if (!W.have_v) {{
         (void)iswhm_evaluate();
     }}
@@ -722,6 +740,7 @@ void iswhm_differentiate(void)
         code = {m}_dn_run_code[r];
         cnt = {m}_dn_run_n[r];
         n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+        mk = code >> 8;                    /* MUL: bit j set when child j receives a term */
 {_downward_dispatch(8)}
     }}
     W.have_d = 1u;
