@@ -67,8 +67,12 @@ def replay_downward(t, v_content: dict[int, int]) -> None:
         kids = t.kids(node)
         assert live.pop(t.dn_self[k], None) == node, f"step {k}: node {node} does not find its d"
         if code & 0x80:
-            for j, c in enumerate(kids):                   # the MUL kernels read every child's value
-                assert v_content.get(t.dn_vc[vp + j]) == c, f"step {k}: v of child {c} was overwritten"
+            terms = [j for j, c in enumerate(kids) if need[c]]
+            for j, c in enumerate(kids):                   # the MUL kernels read the other children's values
+                if terms == [j]:                           # its own term never uses it: any nonzero word
+                    assert t.dn_vc[vp + j] < len(t.param) and t.target.to_fraction(t.param[t.dn_vc[vp + j]]) != 0
+                else:
+                    assert v_content.get(t.dn_vc[vp + j]) == c, f"step {k}: v of child {c} was overwritten"
             vp += len(kids)
         for c in (c for c in kids if need[c]):
             entry = t.dn_dc[dp]

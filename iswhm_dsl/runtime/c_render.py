@@ -383,6 +383,15 @@ def _downward_kernel(name: str, t: Tables) -> str:
 """
 
 
+def _fill4(array: str, lo: str, hi: str, count: int, value: str, what: str) -> str:
+    """C statements storing ``value`` into array[lo .. hi-1] (``count`` words): four stores per loop turn,
+    then the count % 4 left over as straight-line stores (no tail loop to analyse)."""
+    lines = [f"    for (k = {lo}; k + 4u <= {hi}; k += 4u) {{   /* {what}, four stores per turn */"]
+    lines += [f"        {array}[k{f' + {j}u' if j else ''}] = {value};" for j in range(4)] + ["    }"]
+    lines += [f"    {array}[{hi} - {j}u] = {value};" for j in range(count % 4, 0, -1)]
+    return "\n".join(lines)
+
+
 def _put_macro(t: Tables) -> str:
     """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (d slot << 1 | first). The slot
     is ZERO until its first term, so adding is always exact; where add is a call (bfp32, float32) the
@@ -540,9 +549,7 @@ static struct {{
 void iswhm_unobserve_all(void)
 {{
     uint32_t k;
-    for (k = ISWHM_P; k < ISWHM_L; ++k) {{
-        W.v[k] = ISWHM_ONE;
-    }}
+{_fill4("W.v", "ISWHM_P", "ISWHM_L", t.n_slots, "ISWHM_ONE", "every indicator ONE")}
     for (k = 0u; k < {M}_N_VARS; ++k) {{
         W.observed[k] = -1;
         if ({m}_clamp[k] >= 0) {{
@@ -723,15 +730,7 @@ void iswhm_differentiate(void)
     if (!W.have_v) {{
         (void)iswhm_evaluate();
     }}
-    for (k = 1u; k + 4u <= {M}_N_D; k += 4u) {{   /* slot 0 is ZERO already; four stores per turn */
-        W.d[k] = ISWHM_ZERO;
-        W.d[k + 1u] = ISWHM_ZERO;
-        W.d[k + 2u] = ISWHM_ZERO;
-        W.d[k + 3u] = ISWHM_ZERO;
-    }}
-    for (; k < {M}_N_D; ++k) {{
-        W.d[k] = ISWHM_ZERO;
-    }}
+{_fill4("W.d", "1u", M + "_N_D", t.n_d - 1, "ISWHM_ZERO", "every d slot ZERO (slot 0 is already)")}
     W.d[{M}_ROOT_D] = ISWHM_ONE;
     cur.sp = {m}_dn_self;
     cur.vp = {m}_dn_vc;

@@ -28,7 +28,8 @@ dn_self    scheduled      the downward schedule (:attr:`Tables.down`, root first
 dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms;
                           MUL: fan-in (bits 0-6), 1 << 7, bit 8 + j set when child j receives a term)
                           and the node count
-dn_vc      MUL children   per scheduled MUL node of fan-in >= 2 the v slots of all its children
+dn_vc      MUL children   per scheduled MUL node of fan-in >= 2 the v slots of all its children (a value
+                          no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`)
 dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term
 post_d     slots          the d slot of every indicator slot (0: the ZERO word; unserved variables)
 ========== ============== ==============================================================================
@@ -197,15 +198,30 @@ class Tables:
         return self._cached("_up_order", make)
 
     def v_layout(self) -> VLayout:
-        """v slots (work_buffer.v_layout): persistent for the root and the children of scheduled MUL
-        nodes of fan-in >= 2 (the downward pass reads their values), shared by liveness for the other
-        inner values."""
+        """v slots (work_buffer.v_layout): persistent for the root and the values the downward pass
+        reads (:meth:`down_reads`), shared by liveness for the other inner values."""
         def make():
-            keep = {self.root} | {c for i in self.down if self.op[i] == _MUL and len(self.kids(i)) >= 2
-                                  for c in self.kids(i)}
+            keep = {self.root} | {c for i, pos in zip(self.down, self.down_terms())
+                                  for j, c in enumerate(self.kids(i)) if self.down_reads(i, pos, j)}
             return v_layout(len(self.param) + self.n_slots, [self.kids(i) for i in range(self.n_nodes)],
                             list(self.up_order), keep)
         return self._cached("_v_layout", make)
+
+    def down_reads(self, i: int, pos: list[int], j: int) -> bool:
+        """Whether the downward pass needs v of child j of scheduled node i (``pos``: its children with a
+        term). A MUL of two or more children forms the products of the other children; but no kernel uses
+        v[c_j] in c_j's own term, so when c_j is the only child with a term its value need not survive the
+        upward pass. The kernels still load that slot (zero tests, a uniform load): whatever it holds,
+        the term is the same -- a "zero" there only sends the node to iswhm_mul_down, whose zero count
+        then has c_j as the single zero and forms other_j by the same two folds. ``dn_vc`` points such
+        a load at :meth:`unread_slot`."""
+        return self.op[i] == _MUL and len(self.kids(i)) >= 2 and pos != [j]
+
+    def unread_slot(self) -> int:
+        """The v slot the downward kernels load for a value they do not use (see :meth:`down_reads`): a
+        parameter that is not zero, so the load never sends a node to the slow zero path (slot 0 when
+        every parameter is zero: still exact)."""
+        return next((k for k, x in enumerate(self.param) if self.target.to_fraction(x) != 0), 0)
 
     def d_layout(self) -> DLayout:
         """d slots (work_buffer.d_layout) for the nodes that receive a derivative; served indicators
@@ -232,7 +248,7 @@ class Tables:
                 self_slot.append(dl.slot[i])
                 if self.op[i] == _MUL and len(kids) >= 2:
                     code.append(len(kids) | 1 << 7 | sum(1 << (8 + j) for j in pos))
-                    vc.extend(vs[c] for c in kids)
+                    vc.extend(vs[c] if self.down_reads(i, pos, j) else self.unread_slot() for j, c in enumerate(kids))
                 else:
                     code.append(len(pos))
                 dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))

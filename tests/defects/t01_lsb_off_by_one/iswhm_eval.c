@@ -90,9 +90,14 @@ static struct {
 void iswhm_unobserve_all(void)
 {
     uint32_t k;
-    for (k = ISWHM_P; k < ISWHM_L; ++k) {
+    for (k = ISWHM_P; k + 4u <= ISWHM_L; k += 4u) {   /* every indicator ONE, four stores per turn */
         W.v[k] = ISWHM_ONE;
+        W.v[k + 1u] = ISWHM_ONE;
+        W.v[k + 2u] = ISWHM_ONE;
+        W.v[k + 3u] = ISWHM_ONE;
     }
+    W.v[ISWHM_L - 2u] = ISWHM_ONE;
+    W.v[ISWHM_L - 1u] = ISWHM_ONE;
     for (k = 0u; k < PUMP_N_VARS; ++k) {
         W.observed[k] = -1;
         if (pump_clamp[k] >= 0) {
@@ -479,6 +484,48 @@ static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
     cur->dp = dp;
 }
 
+static void iswhm_down_mulj(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s, i, j, e;
+    iswhm_word_t di, p, q, t;
+    for (j = 0u; ((mk >> j) & 1u) == 0u; ++j) {   /* the one needed child (mk != 0) */
+    }
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            /* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero
+               child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */
+            q = W.v[vp[n - 1u]];
+            for (i = n - 1u; i-- > j + 1u;) {
+                q = iswhm_mul(W.v[vp[i]], q);
+            }
+            if (j >= 1u) {
+                p = W.v[vp[0]];
+                for (i = 1u; i < j; ++i) {
+                    p = iswhm_mul(p, W.v[vp[i]]);
+                }
+                q = j + 1u < n ? iswhm_mul(p, q) : p;
+            }
+            t = iswhm_mul(di, q);
+            e = ep[0];
+            ISWHM_PUT(e, t);
+        }
+        dp += nt;
+        vp += n;
+    }
+    cur->sp = sp;
+    cur->vp = vp;
+    cur->dp = dp;
+}
+
 static void iswhm_down_mul(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
@@ -507,19 +554,18 @@ static void iswhm_down_mul(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32
 void iswhm_differentiate(void)
 {
     iswhm_cursor_t cur;
-    uint32_t k, r, n, cnt, code;
+    uint32_t k, r, n, mk, cnt, code;
     if (!W.have_v) {
         (void)iswhm_evaluate();
     }
-    for (k = 1u; k + 4u <= PUMP_N_D; k += 4u) {   /* slot 0 is ZERO already; four stores per turn */
+    for (k = 1u; k + 4u <= PUMP_N_D; k += 4u) {   /* every d slot ZERO (slot 0 is already), four stores per turn */
         W.d[k] = ISWHM_ZERO;
         W.d[k + 1u] = ISWHM_ZERO;
         W.d[k + 2u] = ISWHM_ZERO;
         W.d[k + 3u] = ISWHM_ZERO;
     }
-    for (; k < PUMP_N_D; ++k) {
-        W.d[k] = ISWHM_ZERO;
-    }
+    W.d[PUMP_N_D - 2u] = ISWHM_ZERO;
+    W.d[PUMP_N_D - 1u] = ISWHM_ZERO;
     W.d[PUMP_ROOT_D] = ISWHM_ONE;
     cur.sp = pump_dn_self;
     cur.vp = pump_dn_vc;
@@ -528,16 +574,19 @@ void iswhm_differentiate(void)
         code = pump_dn_run_code[r];
         cnt = pump_dn_run_n[r];
         n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+        mk = code >> 8;                    /* MUL: bit j set when child j receives a term */
         if ((code & 0x80u) == 0u) {
             iswhm_down_add(&cur, cnt, n);
         } else if (n == 2u) {
-            iswhm_down_mul2(&cur, cnt, code >> 8);
+            iswhm_down_mul2(&cur, cnt, mk);
         } else if (n == 3u) {
-            iswhm_down_mul3(&cur, cnt, code >> 8);
+            iswhm_down_mul3(&cur, cnt, mk);
         } else if (n == 4u) {
-            iswhm_down_mul4(&cur, cnt, code >> 8);
+            iswhm_down_mul4(&cur, cnt, mk);
+        } else if ((mk & (mk - 1u)) == 0u) {
+            iswhm_down_mulj(&cur, cnt, n, mk);
         } else {
-            iswhm_down_mul(&cur, cnt, n, code >> 8);
+            iswhm_down_mul(&cur, cnt, n, mk);
         }
     }
     W.have_d = 1u;

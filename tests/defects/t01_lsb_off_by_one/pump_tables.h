@@ -20,9 +20,9 @@
 #define PUMP_N_DOWN 72u
 #define PUMP_N_UP_RUNS 15u
 #define PUMP_N_DN_RUNS 18u
-#define PUMP_N_V 87u
+#define PUMP_N_V 72u
 #define PUMP_N_D 15u
-#define PUMP_ROOT_V 74u
+#define PUMP_ROOT_V 59u
 #define PUMP_ROOT_D 1u
 
 /* variables (index: name = state indices) */
