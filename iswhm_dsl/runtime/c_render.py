@@ -342,7 +342,7 @@ DOWNWARD = {
     "mul3": DownKernel("n == 3u", "mk", "3u", "e", "x0, x1, x2, t", _MUL3),
     "mul4": DownKernel("n == 4u", "mk", "4u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
     "mulj": DownKernel("(mk & (mk - 1u)) == 0u", "n, mk", "n", "i, j, e", "p, q, t", _MULJ,
-                       "for (j = 0u; ((mk >> j) & 1u) == 0u; ++j) {   /* the one needed child (mk != 0) */\n}\n"),
+                       "for (j = 0u; j + 1u < n && ((mk >> j) & 1u) == 0u; ++j) {   /* the one child with a term */\n}\n"),
     "mul": DownKernel(None, "n, mk", "n", "", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
 }
 

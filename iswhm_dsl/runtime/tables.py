@@ -211,10 +211,11 @@ class Tables:
         """Whether the downward pass needs v of child j of scheduled node i (``pos``: its children with a
         term). A MUL of two or more children forms the products of the other children; but no kernel uses
         v[c_j] in c_j's own term, so when c_j is the only child with a term its value need not survive the
-        upward pass. The kernels still load that slot (zero tests, a uniform load): whatever it holds,
-        the term is the same -- a "zero" there only sends the node to iswhm_mul_down, whose zero count
-        then has c_j as the single zero and forms other_j by the same two folds. ``dn_vc`` points such
-        a load at :meth:`unread_slot`."""
+        upward pass. The kernels still load that slot (zero tests, a uniform load), and whatever it
+        holds the term is the same: the products for c_j leave it out, and a zero there only sends the
+        node to iswhm_mul_down, where it counts as a zero child -- the only one: other_j is formed by
+        the same two folds; or one more: another child is zero, so c_j's term is ZERO either way.
+        ``dn_vc`` points such a load at :meth:`unread_slot`."""
         return self.op[i] == _MUL and len(self.kids(i)) >= 2 and pos != [j]
 
     def unread_slot(self) -> int:
@@ -241,14 +242,14 @@ class Tables:
         (``dn_dc``, concatenated); per indicator slot the d slot the posterior reads (``post_d``, 0 = the
         never-written ZERO word)."""
         def make():
-            vs, dl = self.v_layout().slot, self.d_layout()
+            vs, dl, unread = self.v_layout().slot, self.d_layout(), self.unread_slot()
             self_slot, code, vc, dc = [], [], [], []
             for i, pos, first in zip(self.down, self.down_terms(), dl.first):
                 kids = self.kids(i)
                 self_slot.append(dl.slot[i])
                 if self.op[i] == _MUL and len(kids) >= 2:
                     code.append(len(kids) | 1 << 7 | sum(1 << (8 + j) for j in pos))
-                    vc.extend(vs[c] if self.down_reads(i, pos, j) else self.unread_slot() for j, c in enumerate(kids))
+                    vc.extend(vs[c] if self.down_reads(i, pos, j) else unread for j, c in enumerate(kids))
                 else:
                     code.append(len(pos))
                 dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
@@ -259,7 +260,7 @@ class Tables:
                 else:
                     runs.append([c, 1])
             post = [dl.slot[node] for node in self.slot_node]
-            return {"dn_self": tuple(self_slot), "dn_code": tuple(code), "dn_run_code": tuple(r[0] for r in runs),
+            return {"dn_self": tuple(self_slot), "dn_run_code": tuple(r[0] for r in runs),
                     "dn_run_n": tuple(r[1] for r in runs), "dn_vc": tuple(vc), "dn_dc": tuple(dc),
                     "post_d": tuple(post)}
         return self._cached("_down_schedule", make)
@@ -287,7 +288,7 @@ class Tables:
     def __getattr__(self, name: str):
         if name in UP_ARRAYS:
             return self.up_schedule()[name]
-        if name in DOWN_ARRAYS or name == "dn_code":
+        if name in DOWN_ARRAYS:
             return self.down_schedule()[name]
         raise AttributeError(name)
 

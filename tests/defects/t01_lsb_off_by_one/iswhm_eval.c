@@ -493,7 +493,7 @@ static void iswhm_down_mulj(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint3
     const uint32_t nt = iswhm_bits(mk);
     uint32_t s, i, j, e;
     iswhm_word_t di, p, q, t;
-    for (j = 0u; ((mk >> j) & 1u) == 0u; ++j) {   /* the one needed child (mk != 0) */
+    for (j = 0u; j + 1u < n && ((mk >> j) & 1u) == 0u; ++j) {   /* the one child with a term */
     }
     for (; cnt != 0u; --cnt) {
         s = *sp++;
