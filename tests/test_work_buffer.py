@@ -39,8 +39,9 @@ def replay_upward(t) -> dict[int, int]:
     """v slot -> node after the upward pass, checking every read of the upward schedule."""
     P, L = len(t.param), len(t.param) + t.n_slots
     content = {s: s for s in range(L)}                     # leaves sit in their own rows
+    outs = [first + j for first, n in zip(t.up_run_out, t.up_run_n) for j in range(n)]
     e = 0
-    for step, (node, out) in enumerate(zip(t.up_order, t.up_out)):
+    for step, (node, out) in enumerate(zip(t.up_order, outs)):
         kids = t.kids(node)
         for j, c in enumerate(kids):
             slot = t.up_child[e + j]
@@ -112,15 +113,15 @@ def test_layouts_are_tight_on_the_rover():
     assert t.n_d < sum(need) and t.n_v < t.n_nodes
     assert t.n_v + t.n_d <= 1000
     lay = t.v_layout()
-    assert lay.n_slots == len(t.param) + t.n_slots + lay.n_persistent + lay.peak_temporaries
+    assert lay.n_slots == len(t.param) + t.n_slots + lay.n_persistent + lay.n_temporary
 
 
-def test_v_layout_reuses_a_dying_child_slot_for_its_parent():
-    """Leaves 0, 1; node 2 = f(0, 1), node 3 = f(2), node 4 = f(3, 1) (root, kept): node 3 may take node 2's
-    slot (its only reader is node 3, read before the store); node 4 is persistent."""
-    kids = [(), (), (0, 1), (2,), (3, 1)]
-    lay = v_layout(2, kids, [2, 3, 4], {4})
-    assert lay.slot[4] == 2 and lay.slot[2] == lay.slot[3] == 3 and lay.n_slots == 4
+def test_v_layout_gives_each_group_a_block_and_reuses_freed_slots():
+    """Leaves 0, 1; group [2, 3] (both f(0, 1)), [4] = f(2, 3), [5] = f(4), [6] = f(5, 1) the kept root: the
+    root takes slot 2; [2, 3] the block 3-4; node 4 slot 5 (2 and 3 are still read); node 5 the freed 3."""
+    kids = [(), (), (0, 1), (0, 1), (2, 3), (4,), (5, 1)]
+    lay = v_layout(2, kids, [[2, 3], [4], [5], [6]], {6})
+    assert lay.slot == (0, 1, 3, 4, 5, 3, 2) and lay.n_slots == 6 and lay.n_temporary == 3
 
 
 def test_d_layout_frees_a_node_slot_when_it_is_processed():

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, DOWN_ARRAYS, UP_ARRAYS, Tables, ctype_for
+from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS, Tables, ctype_for
 
 FORMAT = "iswhm-tables/1"
 
@@ -274,11 +274,11 @@ def _upward_kernels(indent: int) -> str:
         cases = []
         for k in UNROLLED:
             cases.append(f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
-                         f"        W.v[*np++] = {_fold(fn, k)};\n    }}\n}}")
+                         f"        *vo++ = {_fold(fn, k)};\n    }}\n}}")
         stop = " && !ISWHM_IS_ZERO(acc)" if op == Op.MUL else ""
         cases.append("{\n    for (; n != 0u; --n, cp += k) {\n        acc = W.v[cp[0]];\n"
                      f"        for (j = 1u; j < k{stop}; ++j) {{\n            acc = {fn}(acc, W.v[cp[j]]);\n        }}\n"
-                     "        W.v[*np++] = acc;\n    }\n}")
+                     "        *vo++ = acc;\n    }\n}")
         body = " else ".join(cases)
         parts.append(f"if (op == {int(op)}u) {{ /* {op.name} */\n{_indent(body, 4)}\n}}")
     return _indent(" else ".join(parts), indent)
@@ -392,6 +392,15 @@ def _fill4(array: str, lo: str, hi: str, count: int, value: str, what: str) -> s
     return "\n".join(lines)
 
 
+def _observe_clamps(t: Tables) -> str:
+    """iswhm_unobserve_all's loop over the clamped variables (none: no loop, whose test would be 0 < 0)."""
+    if not t.clamped:
+        return ""
+    m, M = t.model, t.model.upper()
+    return (f"    for (k = 0u; k < {M}_N_CLAMPED; ++k) {{   /* the flight-rule clamps */\n"
+            f"        (void)iswhm_observe({m}_clamped[k], (uint32_t){m}_clamp[{m}_clamped[k]]);\n    }}\n")
+
+
 def _put_macro(t: Tables) -> str:
     """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (d slot << 1 | first). The slot
     is ZERO until its first term, so adding is always exact; where add is a call (bfp32, float32) the
@@ -435,7 +444,7 @@ def render_tables_c(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append(_array("iswhm_word_t", f"{m}_param", [ct.literal(x) for x in t.param], 6 if t.target.kind != "fixed" else 10))
-    for name in ("slot_node", "var_slot", "clamp", "health"):
+    for name in ("slot_node", "var_slot", "clamp", "health") + INIT_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append(f"/* downward schedule: derivatives={t.derivatives} ({len(t.down)} of "
@@ -461,7 +470,7 @@ def render_tables_h(t: Tables, meta: dict) -> str:
              f"#define {M}_N_SLOTS {t.n_slots}u", f"#define {M}_N_HEALTH {len(t.health)}u",
              f"#define {M}_MAX_FANIN {t.max_fanin}u", f"#define {M}_ROOT {t.root}u",
              f"#define {M}_N_DOWN {len(t.down)}u", f"#define {M}_N_UP_RUNS {len(t.up_run_n)}u",
-             f"#define {M}_N_DN_RUNS {len(t.dn_run_n)}u",
+             f"#define {M}_N_DN_RUNS {len(t.dn_run_n)}u", f"#define {M}_N_CLAMPED {len(t.clamped)}u",
              f"#define {M}_N_V {t.n_v}u", f"#define {M}_N_D {t.n_d}u",
              f"#define {M}_ROOT_V {t.root_v}u", f"#define {M}_ROOT_D {t.root_d}u", "",
              "/* variables (index: name = state indices) */"]
@@ -473,7 +482,7 @@ def render_tables_h(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines.append(f"extern const iswhm_word_t {m}_param[{max(len(t.param), 1)}];")
-    for name in ("slot_node", "var_slot", "clamp", "health") + DOWN_ARRAYS + UP_ARRAYS:
+    for name in ("slot_node", "var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines += [f"extern const uint32_t {m}_floor_raw;", "", f"#endif /* {M}_TABLES_H */", ""]
@@ -550,13 +559,8 @@ void iswhm_unobserve_all(void)
 {{
     uint32_t k;
 {_fill4("W.v", "ISWHM_P", "ISWHM_L", t.n_slots, "ISWHM_ONE", "every indicator ONE")}
-    for (k = 0u; k < {M}_N_VARS; ++k) {{
-        W.observed[k] = -1;
-        if ({m}_clamp[k] >= 0) {{
-            (void)iswhm_observe(k, (uint32_t){m}_clamp[k]);
-        }}
-    }}
-    W.have_v = 0u;
+{_fill4("W.observed", "0u", M + "_N_VARS", t.n_vars, "-1", "nothing observed")}
+{_observe_clamps(t)}    W.have_v = 0u;
     W.have_d = 0u;
 }}
 
@@ -607,14 +611,15 @@ int iswhm_unobserve(uint32_t var)
 
 iswhm_word_t iswhm_evaluate(void)
 {{
-    const {ctype_for(t.up_out)} *np = {m}_up_out;
     const {ctype_for(t.up_child)} *cp = {m}_up_child;
+    iswhm_word_t *vo;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
     for (r = 0u; r < {M}_N_UP_RUNS; ++r) {{  /* runs of nodes with one op and fan-in, children first */
         op = {m}_up_run_op[r];
         k = {m}_up_run_k[r];
         n = {m}_up_run_n[r];
+        vo = &W.v[{m}_up_run_out[r]];      /* the run stores into consecutive slots */
 {_upward_kernels(8)}
     }}
     W.f = W.v[{M}_ROOT_V];
@@ -909,15 +914,15 @@ def _parse_params(body: str, target, name: str, line: int) -> list:
 
 
 _DEFINE = re.compile(r"#define\s+(\w+)_(N_NODES|N_EDGES|N_PARAMS|N_VARS|N_SLOTS|N_HEALTH|MAX_FANIN|ROOT|N_DOWN|N_UP_RUNS"
-                     r"|N_DN_RUNS|N_V|N_D|ROOT_V|ROOT_D)\s+(\d+)u")
+                     r"|N_DN_RUNS|N_CLAMPED|N_V|N_D|ROOT_V|ROOT_D)\s+(\d+)u")
 
 
 def header_problems(t: Tables, header: str) -> list[str]:
     """Where ``<model>_tables.h`` disagrees with the tables (its sizes size the work buffer)."""
     want = {"N_NODES": t.n_nodes, "N_EDGES": len(t.child), "N_PARAMS": len(t.param), "N_VARS": t.n_vars,
             "N_SLOTS": t.n_slots, "N_HEALTH": len(t.health), "MAX_FANIN": t.max_fanin, "ROOT": t.root,
-            "N_DOWN": len(t.down), "N_UP_RUNS": len(t.up_run_n), "N_DN_RUNS": len(t.dn_run_n), "N_V": t.n_v,
-            "N_D": t.n_d,
+            "N_DOWN": len(t.down), "N_UP_RUNS": len(t.up_run_n), "N_DN_RUNS": len(t.dn_run_n),
+            "N_CLAMPED": len(t.clamped), "N_V": t.n_v, "N_D": t.n_d,
             "ROOT_V": t.root_v, "ROOT_D": t.root_d}
     got = {k: int(v) for _, k, v in _DEFINE.findall(header)}
     return [f"{t.model.upper()}_{k} is {got.get(k, 'missing')}, the tables need {v}" for k, v in want.items()

@@ -21,9 +21,10 @@ Derived arrays (the schedules the C walks, re-derived and compared by :func:`par
 slots are the work-buffer words of :mod:`iswhm_dsl.runtime.work_buffer`):
 
 ========== ============== ==============================================================================
-up_out     inner nodes    upward order (:attr:`Tables.up_order`): the v slot each position stores
-up_child   edges          the v slots of their children, concatenated
-up_run_*   runs           per run of one (op, fan-in): op, fan-in, node count
+clamped    clamped vars   the variables with a clamp (clamp >= 0), in order
+up_child   edges          upward order (:attr:`Tables.up_order`): the v slots of each node's children
+up_run_*   runs           per run of one (op, fan-in) storing into consecutive v slots: op, fan-in,
+                          node count, first v slot
 dn_self    scheduled      the downward schedule (:attr:`Tables.down`, root first): each node's d slot
 dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms;
                           MUL: fan-in (bits 0-6), 1 << 7, bit 8 + j set when child j receives a term)
@@ -58,8 +59,9 @@ from iswhm_dsl.runtime.work_buffer import DLayout, VLayout, d_layout, v_layout
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
 CANONICAL_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp", "health")
 DOWN_ARRAYS = ("dn_self", "dn_run_code", "dn_run_n", "dn_vc", "dn_dc", "post_d")
-UP_ARRAYS = ("up_out", "up_child", "up_run_op", "up_run_k", "up_run_n")
-DERIVED_ARRAYS = DOWN_ARRAYS + UP_ARRAYS     # schedules derived from the tables (checked on parse)
+UP_ARRAYS = ("up_child", "up_run_op", "up_run_k", "up_run_n", "up_run_out")
+INIT_ARRAYS = ("clamped",)
+DERIVED_ARRAYS = INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS     # derived from the tables (checked on parse)
 INT_ARRAYS = CANONICAL_ARRAYS + DERIVED_ARRAYS
 MAX_MASK_FANIN = 24                 # dn_run_code is one 32-bit word per run (mask in bits 8-31)
 
@@ -184,27 +186,42 @@ class Tables:
 
     @property
     def up_order(self) -> tuple[int, ...]:
-        """The upward order: inner nodes sorted by (level, op, fan-in, index), level = 1 + the
-        children's largest (leaves 0), so every child comes before its parent and nodes of one kernel
-        form long runs. Each node's value is its own left fold, so any topological order gives the same
-        values bit for bit."""
+        """The upward order, :meth:`up_groups` concatenated."""
+        return tuple(i for g in self.up_groups() for i in g)
+
+    def up_groups(self) -> list[list[int]]:
+        """The inner nodes sorted by (level, op, fan-in, temporary, index), level = 1 + the children's
+        largest (leaves 0), so every child comes before its parent and nodes of one kernel form long
+        runs; cut where the key changes (each group stores into consecutive v slots). Each node's value
+        is its own left fold, so any topological order gives the same values bit for bit."""
         def make():
             level = [0] * self.n_nodes
             for i, o in enumerate(self.op):
                 if o >= _ADD:
                     level[i] = 1 + max(level[c] for c in self.kids(i))
-            return tuple(sorted((i for i in range(self.n_nodes) if self.op[i] >= _ADD),
-                                key=lambda i: (level[i], self.op[i], len(self.kids(i)), i)))
-        return self._cached("_up_order", make)
+            keep = self.v_persistent()
+            key = {i: (level[i], self.op[i], len(self.kids(i)), i not in keep)
+                   for i in range(self.n_nodes) if self.op[i] >= _ADD}
+            groups: list[list[int]] = []
+            for i in sorted(key, key=lambda i: (key[i], i)):
+                if groups and key[groups[-1][-1]] == key[i]:
+                    groups[-1].append(i)
+                else:
+                    groups.append([i])
+            return groups
+        return self._cached("_up_groups", make)
+
+    def v_persistent(self) -> set[int]:
+        """Inner values that must survive the upward pass: the root and those the downward pass reads."""
+        return {self.root} | {c for i, pos in zip(self.down, self.down_terms())
+                              for j, c in enumerate(self.kids(i)) if self.down_reads(i, pos, j)}
 
     def v_layout(self) -> VLayout:
-        """v slots (work_buffer.v_layout): persistent for the root and the values the downward pass
-        reads (:meth:`down_reads`), shared by liveness for the other inner values."""
+        """v slots (work_buffer.v_layout): persistent for :meth:`v_persistent`, shared by liveness for
+        the other inner values, one block of consecutive slots per upward group."""
         def make():
-            keep = {self.root} | {c for i, pos in zip(self.down, self.down_terms())
-                                  for j, c in enumerate(self.kids(i)) if self.down_reads(i, pos, j)}
             return v_layout(len(self.param) + self.n_slots, [self.kids(i) for i in range(self.n_nodes)],
-                            list(self.up_order), keep)
+                            self.up_groups(), self.v_persistent())
         return self._cached("_v_layout", make)
 
     def down_reads(self, i: int, pos: list[int], j: int) -> bool:
@@ -266,23 +283,21 @@ class Tables:
         return self._cached("_down_schedule", make)
 
     def up_schedule(self) -> dict[str, tuple[int, ...]]:
-        """The upward pass as runs of equal kernels over :attr:`up_order`: ``up_out`` (the v slot each
-        position stores), ``up_child`` (the v slots of its children, concatenated), and per run of
-        consecutive nodes with one (op, fan-in): ``up_run_op``, ``up_run_k``, ``up_run_n``."""
+        """The upward pass as runs over :attr:`up_order`: ``up_child`` (the v slots of every node's
+        children, concatenated), and per run of consecutive nodes with one (op, fan-in) that store into
+        consecutive v slots: ``up_run_op``, ``up_run_k``, ``up_run_n`` and ``up_run_out`` (its first slot)."""
         def make():
             vs = self.v_layout().slot
-            order = self.up_order
             runs: list[list[int]] = []
-            for i in order:
+            for i in self.up_order:
                 k = len(self.kids(i))
-                if runs and runs[-1][0] == self.op[i] and runs[-1][1] == k:
+                if runs and runs[-1][0] == self.op[i] and runs[-1][1] == k and runs[-1][3] + runs[-1][2] == vs[i]:
                     runs[-1][2] += 1
                 else:
-                    runs.append([self.op[i], k, 1])
-            return {"up_out": tuple(vs[i] for i in order),
-                    "up_child": tuple(vs[c] for i in order for c in self.kids(i)),
+                    runs.append([self.op[i], k, 1, vs[i]])
+            return {"up_child": tuple(vs[c] for i in self.up_order for c in self.kids(i)),
                     "up_run_op": tuple(r[0] for r in runs), "up_run_k": tuple(r[1] for r in runs),
-                    "up_run_n": tuple(r[2] for r in runs)}
+                    "up_run_n": tuple(r[2] for r in runs), "up_run_out": tuple(r[3] for r in runs)}
         return self._cached("_up", make)
 
     def __getattr__(self, name: str):
@@ -291,6 +306,11 @@ class Tables:
         if name in DOWN_ARRAYS:
             return self.down_schedule()[name]
         raise AttributeError(name)
+
+    @property
+    def clamped(self) -> tuple[int, ...]:
+        """The variables with a flight-rule clamp, in order (iswhm_unobserve_all observes them)."""
+        return tuple(v for v, c in enumerate(self.clamp) if c >= 0)
 
     @property
     def n_v(self) -> int:

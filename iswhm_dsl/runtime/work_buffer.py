@@ -7,9 +7,9 @@ slots assigned by liveness at table generation (docs/tables.md, "Work buffer"):
   observe, read by every pass). An inner node whose value is read after the upward pass (a child of a
   scheduled MUL node: the downward pass forms the products of its siblings) or is the root gets a
   *persistent* slot of its own. Every other inner value is an upward *temporary*: it lives from its
-  node's position in the upward order to its last reader's, and its slot is reused afterwards. A
-  node reads all its children before it stores its value, so a child whose last reader is the node
-  may hand its slot to the node itself.
+  node's position in the upward order to its last reader's, and its slot is reused afterwards. The
+  upward order comes in groups of one kernel; a group of temporaries takes a block of consecutive
+  free slots, so each group stores into consecutive words.
 * d[]: only nodes that need a derivative get a slot. A d value lives from its first incoming term to
   the step that processes its node (which reads it before writing its own children's terms, so a
   child's first term may reuse the slot); a served indicator's lives to the end (the posteriors read
@@ -30,7 +30,7 @@ ZERO_SLOT = 0                        # d[0]: never written, reads as ZERO
 
 
 class _Slots:
-    """Slot numbers from ``first`` up; a freed slot is reused before a new one is opened."""
+    """Slot numbers from ``first`` up; a freed slot is reused (smallest first) before a new one is opened."""
 
     def __init__(self, first: int):
         self.top = first
@@ -51,12 +51,16 @@ class VLayout:
     slot: tuple[int, ...]            # v slot of every node
     n_slots: int                     # words of v[]
     n_persistent: int                # inner nodes with a slot of their own
-    peak_temporaries: int            # temporary slots (the largest live set of upward temporaries)
+    n_temporary: int                 # slots shared by the upward temporaries
 
 
-def v_layout(n_leaves: int, kids: list, order: list[int], persistent: set[int]) -> VLayout:
-    """Slots for the upward pass in ``order`` (inner nodes, children first): leaves keep their row,
-    ``persistent`` inner nodes get L, L+1, ... in order, the others share slots above those by liveness."""
+def v_layout(n_leaves: int, kids: list, groups: list[list[int]], persistent: set[int]) -> VLayout:
+    """Slots for the upward pass over ``groups`` (the upward order cut into groups that are each all
+    persistent or all temporary; children come first): leaves keep their row, ``persistent`` inner nodes
+    get L, L+1, ... in order, and each temporary group the lowest block of consecutive slots (above
+    those) free when it starts. So every group stores into consecutive slots: the upward kernels need a
+    first slot per run, not an output index per node. A value is free once its last reader is done."""
+    order = [i for g in groups for i in g]
     last: dict[int, int] = {}
     for k, i in enumerate(order):
         for c in kids[i]:
@@ -65,17 +69,30 @@ def v_layout(n_leaves: int, kids: list, order: list[int], persistent: set[int]) 
     slot = list(range(n_leaves)) + [-1] * (len(kids) - n_leaves)
     for k, i in enumerate(inner_persistent):
         slot[i] = n_leaves + k
-    temps = _Slots(n_leaves + len(inner_persistent))
-    for k, i in enumerate(order):
-        for c in set(kids[i]):                       # values whose last reader is i: free before i stores
-            if c >= n_leaves and c not in persistent and last[c] == k:
-                temps.give(slot[c])
-        if i not in persistent:
-            slot[i] = temps.take()
-            if i not in last:                        # nobody reads it: its slot is free at once
-                temps.give(slot[i])
     base = n_leaves + len(inner_persistent)
-    return VLayout(tuple(slot), temps.top, len(inner_persistent), temps.top - base)
+    free: set[int] = set()
+    top = base
+    k = 0
+    for group in groups:
+        if group[0] not in persistent:
+            start = x = base
+            while x < start + len(group):            # the lowest run of len(group) free slots
+                if x in free or x >= top:
+                    x += 1
+                else:
+                    start = x = x + 1
+            for j, i in enumerate(group):
+                slot[i] = start + j
+                free.discard(start + j)
+            top = max(top, start + len(group))
+        for i in group:
+            for c in set(kids[i]):                   # values whose last reader is i
+                if c >= n_leaves and c not in persistent and last[c] == k:
+                    free.add(slot[c])
+            if i not in persistent and i not in last:    # nobody reads it
+                free.add(slot[i])
+            k += 1
+    return VLayout(tuple(slot), top, len(inner_persistent), top - base)
 
 
 @dataclass(frozen=True)

@@ -98,11 +98,15 @@ void iswhm_unobserve_all(void)
     }
     W.v[ISWHM_L - 2u] = ISWHM_ONE;
     W.v[ISWHM_L - 1u] = ISWHM_ONE;
-    for (k = 0u; k < PUMP_N_VARS; ++k) {
+    for (k = 0u; k + 4u <= PUMP_N_VARS; k += 4u) {   /* nothing observed, four stores per turn */
         W.observed[k] = -1;
-        if (pump_clamp[k] >= 0) {
-            (void)iswhm_observe(k, (uint32_t)pump_clamp[k]);
-        }
+        W.observed[k + 1u] = -1;
+        W.observed[k + 2u] = -1;
+        W.observed[k + 3u] = -1;
+    }
+    W.observed[PUMP_N_VARS - 1u] = -1;
+    for (k = 0u; k < PUMP_N_CLAMPED; ++k) {   /* the flight-rule clamps */
+        (void)iswhm_observe(pump_clamped[k], (uint32_t)pump_clamp[pump_clamped[k]]);
     }
     W.have_v = 0u;
     W.have_d = 0u;
@@ -155,26 +159,27 @@ int iswhm_unobserve(uint32_t var)
 
 iswhm_word_t iswhm_evaluate(void)
 {
-    const uint8_t *np = pump_up_out;
     const uint8_t *cp = pump_up_child;
+    iswhm_word_t *vo;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
     for (r = 0u; r < PUMP_N_UP_RUNS; ++r) {  /* runs of nodes with one op and fan-in, children first */
         op = pump_up_run_op[r];
         k = pump_up_run_k[r];
         n = pump_up_run_n[r];
+        vo = &W.v[pump_up_run_out[r]];      /* the run stores into consecutive slots */
         if (op == 2u) { /* ADD */
             if (k == 2u) {
                 for (; n != 0u; --n, cp += 2) {
-                    W.v[*np++] = iswhm_add(W.v[cp[0]], W.v[cp[1]]);
+                    *vo++ = iswhm_add(W.v[cp[0]], W.v[cp[1]]);
                 }
             } else if (k == 3u) {
                 for (; n != 0u; --n, cp += 3) {
-                    W.v[*np++] = iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]);
+                    *vo++ = iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]);
                 }
             } else if (k == 4u) {
                 for (; n != 0u; --n, cp += 4) {
-                    W.v[*np++] = iswhm_add(iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
+                    *vo++ = iswhm_add(iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
                 }
             } else {
                 for (; n != 0u; --n, cp += k) {
@@ -182,21 +187,21 @@ iswhm_word_t iswhm_evaluate(void)
                     for (j = 1u; j < k; ++j) {
                         acc = iswhm_add(acc, W.v[cp[j]]);
                     }
-                    W.v[*np++] = acc;
+                    *vo++ = acc;
                 }
             }
         } else if (op == 3u) { /* MUL */
             if (k == 2u) {
                 for (; n != 0u; --n, cp += 2) {
-                    W.v[*np++] = iswhm_mul(W.v[cp[0]], W.v[cp[1]]);
+                    *vo++ = iswhm_mul(W.v[cp[0]], W.v[cp[1]]);
                 }
             } else if (k == 3u) {
                 for (; n != 0u; --n, cp += 3) {
-                    W.v[*np++] = iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]);
+                    *vo++ = iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]);
                 }
             } else if (k == 4u) {
                 for (; n != 0u; --n, cp += 4) {
-                    W.v[*np++] = iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
+                    *vo++ = iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
                 }
             } else {
                 for (; n != 0u; --n, cp += k) {
@@ -204,7 +209,7 @@ iswhm_word_t iswhm_evaluate(void)
                     for (j = 1u; j < k && !ISWHM_IS_ZERO(acc); ++j) {
                         acc = iswhm_mul(acc, W.v[cp[j]]);
                     }
-                    W.v[*np++] = acc;
+                    *vo++ = acc;
                 }
             }
         }

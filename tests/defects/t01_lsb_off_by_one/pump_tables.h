@@ -18,9 +18,10 @@
 #define PUMP_MAX_FANIN 3u
 #define PUMP_ROOT 122u
 #define PUMP_N_DOWN 72u
-#define PUMP_N_UP_RUNS 15u
+#define PUMP_N_UP_RUNS 16u
 #define PUMP_N_DN_RUNS 18u
-#define PUMP_N_V 72u
+#define PUMP_N_CLAMPED 1u
+#define PUMP_N_V 84u
 #define PUMP_N_D 15u
 #define PUMP_ROOT_V 59u
 #define PUMP_ROOT_D 1u
@@ -45,17 +46,18 @@ extern const uint8_t pump_slot_node[18];
 extern const uint8_t pump_var_slot[10];
 extern const int8_t pump_clamp[9];
 extern const uint8_t pump_health[3];
+extern const uint8_t pump_clamped[1];
 extern const uint8_t pump_dn_self[72];
 extern const uint16_t pump_dn_run_code[18];
 extern const uint8_t pump_dn_run_n[18];
 extern const uint8_t pump_dn_vc[138];
 extern const uint8_t pump_dn_dc[108];
 extern const uint8_t pump_post_d[18];
-extern const uint8_t pump_up_out[75];
 extern const uint8_t pump_up_child[196];
-extern const uint8_t pump_up_run_op[15];
-extern const uint8_t pump_up_run_k[15];
-extern const uint8_t pump_up_run_n[15];
+extern const uint8_t pump_up_run_op[16];
+extern const uint8_t pump_up_run_k[16];
+extern const uint8_t pump_up_run_n[16];
+extern const uint8_t pump_up_run_out[16];
 extern const uint32_t pump_floor_raw;
 
 #endif /* PUMP_TABLES_H */
