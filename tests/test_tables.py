@@ -14,7 +14,7 @@ from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render
 from iswhm_dsl.runtime.fixedpoint import clamps_of
-from iswhm_dsl.runtime.tables import (DERIVED_ARRAYS, TablesError, build_tables, circuit_of, ctype_for, first_difference,
+from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, TablesError, build_tables, circuit_of, ctype_for, first_difference,
                                      leaves_first)
 from iswhm_dsl.runtime.targets import get_target
 
@@ -146,7 +146,8 @@ def test_sizes_add_up(rover):
     assert s["ram"]["v"] == t.n_v * 8 and s["ram"]["d"] == t.n_d * 8
     assert t.n_v < t.n_nodes and t.n_d < t.n_nodes                   # slots by liveness, not one per node
     assert s["flash"]["param"] == len(t.param) * 8
-    assert s["flash"]["child"] == len(t.child) * 2          # < 65536 nodes: uint16_t
+    assert s["flash"]["up_child"] == len(t.up_child) * 2    # < 65536 slots: uint16_t
+    assert not set(CIRCUIT_ONLY) & set(s["flash"])          # the canonical rows are not compiled in
     assert s["flash_total"] == sum(s["flash"].values()) and s["ram_total"] == sum(s["ram"].values())
     q15 = make(rover, "q15@14").sizes()
     assert q15["ram"]["v"] == t.n_v * 2
@@ -241,3 +242,25 @@ def test_a_flipped_bit_in_a_derived_array_is_refused_with_its_row(rover, array):
     bad = _flip_row(text, f"{t.model}_{array}", row, 0)
     with pytest.raises(c_render.ParseError, match=rf"{t.model}_{array} row {row}:"):
         c_render.parse_tables_c(bad, t.var_names, t.var_states)
+
+
+def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path):
+    """-DISWHM_CIRCUIT_TABLES compiles the canonical circuit's rows (warning-free) and they are the
+    tables' own; without it the object holds only the schedules (less .rodata)."""
+    import subprocess
+
+    from c_harness import need_gcc, write_files
+    from iswhm_dsl.runtime import c_render
+
+    gcc = need_gcc()
+    t = make(rover, "q31@30")
+    write_files(tmp_path, c_render.render_all(t, {"model": t.model, "target": t.target.name}))
+    flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c", str(tmp_path / f"{t.model}_tables.c")]
+    sizes = {}
+    for name, extra in (("plain", []), ("circuit", ["-DISWHM_CIRCUIT_TABLES"])):
+        obj = tmp_path / f"{name}.o"
+        subprocess.run([gcc, *flags, *extra, "-o", str(obj)], check=True)
+        sizes[name] = obj.stat().st_size
+    assert sizes["circuit"] > sizes["plain"] + len(t.child) * 2
+    parsed = c_render.parse_tables_c((tmp_path / f"{t.model}_tables.c").read_text(), t.var_names, t.var_states)
+    assert all(getattr(parsed, name) == getattr(t, name) for name in CIRCUIT_ONLY)

@@ -19,7 +19,7 @@ from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render, telemetry
 from iswhm_dsl.runtime.fixedpoint import Plan, clamps_of, downward_raw, run_batch, upward_raw
-from iswhm_dsl.runtime.tables import build_tables, leaves_first
+from iswhm_dsl.runtime.tables import UP_MUL_SELECT, build_tables, leaves_first
 from iswhm_dsl.runtime.targets import get_target
 from iswhm_dsl.runtime.work_buffer import ZERO_SLOT, d_layout, v_layout
 
@@ -42,7 +42,8 @@ def replay_upward(t) -> dict[int, int]:
     outs = [first + j for first, n in zip(t.up_run_out, t.up_run_n) for j in range(n)]
     e = 0
     for step, (node, out) in enumerate(zip(t.up_order, outs)):
-        kids = t.kids(node)
+        kids = t.up_kids(node)
+        assert sorted(kids) == sorted(t.kids(node))
         for j, c in enumerate(kids):
             slot = t.up_child[e + j]
             assert content.get(slot) == c, f"step {step}: node {node} reads slot {slot} for child {c}"
@@ -51,7 +52,13 @@ def replay_upward(t) -> dict[int, int]:
         content[out] = node
     assert e == len(t.up_child)
     runs = [(o, k) for o, k, n in zip(t.up_run_op, t.up_run_k, t.up_run_n) for _ in range(n)]
-    assert runs == [(t.op[i], len(t.kids(i))) for i in t.up_order]
+    assert runs == [(t.up_kernel(i), len(t.kids(i))) for i in t.up_order]
+    for i in t.up_order:         # the select kernel reads an indicator first, and only MUL nodes use it
+        if t.up_kernel(i) == UP_MUL_SELECT:
+            assert t.op[i] == Op.MUL and t.op[t.up_kids(i)[0]] == Op.INDICATOR
+        else:
+            assert t.up_kernel(i) == t.op[i] and not (t.op[i] == Op.MUL and any(t.op[c] == Op.INDICATOR
+                                                                                for c in t.kids(i)))
     return content
 
 

@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.runtime.tables import DERIVED_ARRAYS, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS, Tables, ctype_for
+from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS, UP_MUL_SELECT, Tables,
+                                     ctype_for)
 
 FORMAT = "iswhm-tables/1"
 
@@ -383,8 +384,11 @@ def _fold(fn: str, k: int) -> str:
 
 
 def _upward_kernels(indent: int) -> str:
-    """The body of the run loop: one branch per (op, unrolled fan-in), then the generic left fold
-    (a MUL fold stops at a zero accumulator: mul(0, x) = 0 exactly, as in the straight-line kernels)."""
+    """The body of the run loop: one branch per (kernel, unrolled fan-in), then the generic left fold
+    (a MUL fold stops at a zero accumulator: mul(0, x) = 0 exactly, as in the straight-line kernels).
+    The select kernel (a MUL with an indicator child, read first) is ZERO when the indicator is and
+    otherwise the fold of the other children: the indicator is ONE or ZERO and mul(ONE, x) = x exactly,
+    so this is the node's left fold bit for bit, one multiplication fewer."""
     parts = []
     for op, fn in UPWARD.items():
         cases = []
@@ -397,7 +401,23 @@ def _upward_kernels(indent: int) -> str:
                      "        *vo++ = acc;\n    }\n}")
         body = " else ".join(cases)
         parts.append(f"if (op == {int(op)}u) {{ /* {op.name} */\n{_indent(body, 4)}\n}}")
+    parts.append(f"if (op == {UP_MUL_SELECT}u) {{ /* MUL with an indicator child (cp[0]) */\n{_indent(_select_kernels(), 4)}\n}}")
     return _indent(" else ".join(parts), indent)
+
+
+def _select_kernels() -> str:
+    """The select kernel for the unrolled fan-ins and the generic one: cp[0] is the indicator."""
+    cases = []
+    for k in UNROLLED:
+        rest = "W.v[cp[1]]"
+        for j in range(2, k):
+            rest = f"iswhm_mul({rest}, W.v[cp[{j}]])"
+        cases.append(f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
+                     f"        *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : {rest};\n    }}\n}}")
+    cases.append("{\n    for (; n != 0u; --n, cp += k) {\n        acc = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : W.v[cp[1]];\n"
+                 "        for (j = 2u; j < k && !ISWHM_IS_ZERO(acc); ++j) {\n            acc = iswhm_mul(acc, W.v[cp[j]]);\n"
+                 "        }\n        *vo++ = acc;\n    }\n}")
+    return " else ".join(cases)
 
 
 # The downward pass walks runs of the pruned schedule (Tables.down_schedule, root first) with one kernel
@@ -552,15 +572,22 @@ def _array(ctype: str, name: str, values: list[str], per_line: int = 12) -> str:
     return f"const {ctype} {name}[{max(len(values), 1)}] = {{\n{body}\n}};\n"
 
 
+CIRCUIT_ONLY_NOTE = """/* The canonical circuit: `iswhm verify --tables` rebuilds the circuit from these rows and re-derives
+   every schedule below from them, refusing a file where one row differs. The evaluator reads only the
+   schedules, so the canonical rows are compiled only on request (-DISWHM_CIRCUIT_TABLES, e.g. for an
+   on-board self-check) and take no flash otherwise. */"""
+
+
 def render_tables_c(t: Tables, meta: dict) -> str:
     m = t.model
     ct = c_target(t.target)
-    out = [banner(f"{m}_tables.c", meta), f'#include "{m}_tables.h"\n']
-    for name in ("op", "ofs", "child", "arg"):
+    out = [banner(f"{m}_tables.c", meta), f'#include "{m}_tables.h"\n', CIRCUIT_ONLY_NOTE, "#if defined(ISWHM_CIRCUIT_TABLES)"]
+    for name in CIRCUIT_ONLY:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
+    out.append("#endif /* ISWHM_CIRCUIT_TABLES */\n")
     out.append(_array("iswhm_word_t", f"{m}_param", [ct.literal(x) for x in t.param], 6 if t.target.kind != "fixed" else 10))
-    for name in ("slot_node", "var_slot", "clamp", "health") + INIT_ARRAYS:
+    for name in ("var_slot", "clamp", "health") + INIT_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append(f"/* downward schedule: derivatives={t.derivatives} ({len(t.down)} of "
@@ -593,12 +620,13 @@ def render_tables_h(t: Tables, meta: dict) -> str:
     for v, name in enumerate(t.var_names):
         states = ", ".join(f"{k} {s}" for k, s in enumerate(t.var_states[v]))
         lines.append(f"/* {v}: {_comment_safe(name)} = {_comment_safe(states)} */")
-    lines.append("")
-    for name in ("op", "ofs", "child", "arg"):
+    lines += ["", "#if defined(ISWHM_CIRCUIT_TABLES)   /* the canonical circuit (see the tables file) */"]
+    for name in CIRCUIT_ONLY:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
+    lines.append("#endif")
     lines.append(f"extern const iswhm_word_t {m}_param[{max(len(t.param), 1)}];")
-    for name in ("slot_node", "var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS:
+    for name in ("var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines += [f"extern const uint32_t {m}_floor_raw;", "", f"#endif /* {M}_TABLES_H */", ""]

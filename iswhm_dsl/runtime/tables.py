@@ -57,8 +57,13 @@ from iswhm_dsl.runtime.targets import Target
 from iswhm_dsl.runtime.work_buffer import DLayout, VLayout, d_layout, v_layout
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
+# Upward kernel of a MUL node with an indicator child, listed first in up_child: ZERO when the
+# indicator is, else the left fold of the other children in their order. Exact: an indicator is ONE or
+# ZERO, and mul(ONE, x) = mul(x, ONE) = x, mul(0, x) = mul(x, 0) = 0 bit for bit in every target.
+UP_MUL_SELECT = 6
 CANONICAL_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp", "health")
 DOWN_ARRAYS = ("dn_self", "dn_run_code", "dn_run_n", "dn_vc", "dn_dc", "post_d")
+CIRCUIT_ONLY = ("op", "ofs", "child", "arg", "slot_node")   # canonical rows the evaluator never reads (not in flash)
 UP_ARRAYS = ("up_child", "up_run_op", "up_run_k", "up_run_n", "up_run_out")
 INIT_ARRAYS = ("clamped",)
 DERIVED_ARRAYS = INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS     # derived from the tables (checked on parse)
@@ -202,7 +207,7 @@ class Tables:
                 if o >= _ADD:
                     level[i] = 1 + max(level[c] for c in self.kids(i))
             keep = self.v_persistent()
-            key = {i: (level[i], self.op[i], len(self.kids(i)), i not in keep)
+            key = {i: (level[i], self.up_kernel(i), len(self.kids(i)), i not in keep)
                    for i in range(self.n_nodes) if self.op[i] >= _ADD}
             groups: list[list[int]] = []
             for i in sorted(key, key=lambda i: (key[i], i)):
@@ -212,6 +217,21 @@ class Tables:
                     groups.append([i])
             return groups
         return self._cached("_up_groups", make)
+
+    def up_kernel(self, i: int) -> int:
+        """The upward kernel of inner node ``i``: ADD, MUL, or UP_MUL_SELECT for a MUL with an indicator child."""
+        if self.op[i] == _MUL and any(self.op[c] == _IND for c in self.kids(i)):
+            return UP_MUL_SELECT
+        return self.op[i]
+
+    def up_kids(self, i: int) -> tuple[int, ...]:
+        """``i``'s children in the order its upward kernel reads them (UP_MUL_SELECT: the first indicator
+        child first, then the others in their order)."""
+        kids = self.kids(i)
+        if self.up_kernel(i) != UP_MUL_SELECT:
+            return kids
+        j = next(j for j, c in enumerate(kids) if self.op[c] == _IND)
+        return (kids[j],) + kids[:j] + kids[j + 1:]
 
     def v_persistent(self) -> set[int]:
         """Inner values that must survive the upward pass: the root and those the downward pass reads."""
@@ -292,12 +312,12 @@ class Tables:
             vs = self.v_layout().slot
             runs: list[list[int]] = []
             for i in self.up_order:
-                k = len(self.kids(i))
-                if runs and runs[-1][0] == self.op[i] and runs[-1][1] == k and runs[-1][3] + runs[-1][2] == vs[i]:
+                k, op = len(self.kids(i)), self.up_kernel(i)
+                if runs and runs[-1][0] == op and runs[-1][1] == k and runs[-1][3] + runs[-1][2] == vs[i]:
                     runs[-1][2] += 1
                 else:
-                    runs.append([self.op[i], k, 1, vs[i]])
-            return {"up_child": tuple(vs[c] for i in self.up_order for c in self.kids(i)),
+                    runs.append([op, k, 1, vs[i]])
+            return {"up_child": tuple(vs[c] for i in self.up_order for c in self.up_kids(i)),
                     "up_run_op": tuple(r[0] for r in runs), "up_run_k": tuple(r[1] for r in runs),
                     "up_run_n": tuple(r[2] for r in runs), "up_run_out": tuple(r[3] for r in runs)}
         return self._cached("_up", make)
@@ -336,7 +356,8 @@ class Tables:
 
     def flash_bytes(self) -> dict[str, int]:
         """Bytes of every const table (what goes to flash / .rodata)."""
-        out = {name: len(getattr(self, name)) * CTYPE_BYTES[self.ctype(name)] for name in INT_ARRAYS}
+        out = {name: len(getattr(self, name)) * CTYPE_BYTES[self.ctype(name)] for name in INT_ARRAYS
+               if name not in CIRCUIT_ONLY}
         out["param"] = len(self.param) * self.word_bytes
         return out
 

@@ -255,6 +255,28 @@ iswhm_word_t iswhm_evaluate(void)
                     *vo++ = acc;
                 }
             }
+        } else if (op == 6u) { /* MUL with an indicator child (cp[0]) */
+            if (k == 2u) {
+                for (; n != 0u; --n, cp += 2) {
+                    *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : W.v[cp[1]];
+                }
+            } else if (k == 3u) {
+                for (; n != 0u; --n, cp += 3) {
+                    *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : iswhm_mul(W.v[cp[1]], W.v[cp[2]]);
+                }
+            } else if (k == 4u) {
+                for (; n != 0u; --n, cp += 4) {
+                    *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : iswhm_mul(iswhm_mul(W.v[cp[1]], W.v[cp[2]]), W.v[cp[3]]);
+                }
+            } else {
+                for (; n != 0u; --n, cp += k) {
+                    acc = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : W.v[cp[1]];
+                    for (j = 2u; j < k && !ISWHM_IS_ZERO(acc); ++j) {
+                        acc = iswhm_mul(acc, W.v[cp[j]]);
+                    }
+                    *vo++ = acc;
+                }
+            }
         }
     }
     W.f = W.v[PUMP_ROOT_V];

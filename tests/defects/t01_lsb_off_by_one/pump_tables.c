@@ -6,6 +6,11 @@
 
 #include "pump_tables.h"
 
+/* The canonical circuit: `iswhm verify --tables` rebuilds the circuit from these rows and re-derives
+   every schedule below from them, refusing a file where one row differs. The evaluator reads only the
+   schedules, so the canonical rows are compiled only on request (-DISWHM_CIRCUIT_TABLES, e.g. for an
+   on-board self-check) and take no flash otherwise. */
+#if defined(ISWHM_CIRCUIT_TABLES)
 const uint8_t pump_op[123] = {
     1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 1,
     1, 1, 1, 1, 1, 1, 1, 1, 1, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0,
@@ -49,14 +54,16 @@ const uint8_t pump_arg[123] = {
     0, 0, 0
 };
 
+const uint8_t pump_slot_node[18] = {
+    30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47
+};
+
+#endif /* ISWHM_CIRCUIT_TABLES */
+
 const iswhm_word_t pump_param[30] = {
     268435456u, 510027366u, 26843546u, 520764785u, 16106127u, 526133495u, 10737418u, 531502203u, 5368709u, 26843546u,
     510027366u, 322122547u, 214748365u, 526133494u, 10737418u, 53687091u, 483183821u, 161061274u, 375809638u, 520764785u,
     16106127u, 483183821u, 53687091u, 21474836u, 515396076u, 510027366u, 26843546u, 268435456u, 53687091u, 483183821u
-};
-
-const uint8_t pump_slot_node[18] = {
-    30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 40, 41, 42, 43, 44, 45, 46, 47
 };
 
 const uint8_t pump_var_slot[10] = {
@@ -131,7 +138,7 @@ const uint8_t pump_up_child[196] = {
 };
 
 const uint8_t pump_up_run_op[16] = {
-    3, 3, 2, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2, 3, 2
+    6, 6, 2, 2, 6, 2, 6, 2, 6, 2, 6, 2, 6, 2, 6, 2
 };
 
 const uint8_t pump_up_run_k[16] = {

@@ -37,12 +37,14 @@
 /* 7: Sensor_current = 0 low, 1 high */
 /* 8: rule.flow_needs_current = 0 holds, 1 violated */
 
+#if defined(ISWHM_CIRCUIT_TABLES)   /* the canonical circuit (see the tables file) */
 extern const uint8_t pump_op[123];
 extern const uint8_t pump_ofs[124];
 extern const uint8_t pump_child[196];
 extern const uint8_t pump_arg[123];
-extern const iswhm_word_t pump_param[30];
 extern const uint8_t pump_slot_node[18];
+#endif
+extern const iswhm_word_t pump_param[30];
 extern const uint8_t pump_var_slot[10];
 extern const int8_t pump_clamp[9];
 extern const uint8_t pump_health[3];
