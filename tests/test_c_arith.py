@@ -14,7 +14,7 @@ import pytest
 
 from iswhm_dsl.runtime import c_render
 from iswhm_dsl.runtime.targets import get_target
-from tests.c_harness import GCC_FLAGS, need_gcc
+from c_harness import GCC_FLAGS, need_gcc
 
 OP_MUL, OP_ADD, OP_DIV = 0, 1, 2
 RECORD = np.dtype([("op", "<u4"), ("am", "<u4"), ("ae", "<i4"), ("bm", "<u4"), ("be", "<i4")])
