@@ -14,9 +14,10 @@ from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render
 from iswhm_dsl.runtime.fixedpoint import clamps_of
-from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, TablesError, build_tables, circuit_of, ctype_for, first_difference,
-                                     leaves_first)
+from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DN_GUARD, TablesError, build_tables, circuit_of,
+                                     ctype_for, first_difference, leaves_first)
 from iswhm_dsl.runtime.targets import get_target
+from test_work_buffer import expected_view
 
 ROVER = ROOT / "specs" / "rover" / "rover.yaml"
 
@@ -205,12 +206,13 @@ def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, 
     assert len(codes) == len(t.down) and all(a != b for a, b in zip(t.dn_run_code, t.dn_run_code[1:]))
     for i, code in zip(t.down, codes):
         kids = t.child[t.ofs[i]:t.ofs[i + 1]]
-        needed = [j for j, c in enumerate(kids) if need[c] and t.op[c] != Op.PARAM]
-        if t.op[i] == Op.MUL and len(kids) >= 2:
-            assert code & 0x7f == len(kids) and (code >> 7) & 1 == 1
+        view, lam, _ = expected_view(t, i, need)         # a MUL node's view leaves out an unserved indicator
+        needed = [j for j, c in enumerate(view) if need[c] and t.op[c] != Op.PARAM]
+        if t.op[i] == Op.MUL and len(view) >= 2:
+            assert code & 0x3f == len(view) and (code >> 6) & 3 == 2
             assert code >> 8 == sum(1 << j for j in needed)
-        else:                                            # ADD, or MUL of one child: the number of terms
-            assert code == len(needed)
+        else:                                            # ADD, or a MUL view of one child: the number of terms
+            assert code == len(needed) | (DN_GUARD if lam is not None else 0)
         for c in kids:                                   # every parent of a needed node is scheduled
             if need[c] and t.op[c] >= Op.ADD:
                 assert c in t.down
@@ -264,3 +266,89 @@ def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path)
     assert sizes["circuit"] > sizes["plain"] + len(t.child) * 2
     parsed = c_render.parse_tables_c((tmp_path / f"{t.model}_tables.c").read_text(), t.var_names, t.var_states)
     assert all(getattr(parsed, name) == getattr(t, name) for name in CIRCUIT_ONLY)
+
+
+def _random_word(target, rng):
+    """A random nonzero word of the target (a probability-like value in (0, 1], sometimes tiny)."""
+    x = Fraction(int(rng.integers(1, 1 << 20)), 1 << 20) * Fraction(1, 1 << int(rng.integers(0, 12)))
+    w = target.from_fraction(x)
+    return w if target.to_fraction(w) != 0 else target.one
+
+
+def _same_words(a, b) -> bool:
+    return [np.asarray(x).tobytes() if isinstance(x, (float, np.floating)) else x for x in a] == \
+        [np.asarray(x).tobytes() if isinstance(x, (float, np.floating)) else x for x in b]
+
+
+@pytest.mark.parametrize("target", ["q15@14", "q15@15", "q31@30", "q31@31", "float32", "bfp32"])
+def test_reduced_downward_view_gives_the_contracts_terms(rover, target):
+    """Oracle: the contract's prefix/suffix folds over the node's full child list (the emulation's
+    mul_others). For every guarded node of the rover (a MUL node with an unserved indicator child lambda),
+    on the upward values of sampled evidence and on random words: with v[lambda] = ONE every needed
+    child's other_j equals the reduced view's (the view of one child: ONE, so the term mul(d, ONE) is d),
+    and with v[lambda] = ZERO every other_j is ZERO."""
+    from c_harness import sample_evidence
+    from iswhm_dsl.runtime.fixedpoint import Plan, mul_others, upward_raw
+
+    model, circuit = rover
+    t = make(rover, target)
+    tg = get_target(target)
+    need = t.needs()
+    guarded = [i for i in t.down if t.down_lambda(i) is not None]
+    assert guarded and all(t.op[i] == Op.MUL for i in guarded)
+    c = leaves_first(circuit)
+    plan = Plan(c, tg, t.served_vars)
+    clamps = clamps_of(model)
+    rng = np.random.default_rng(5)
+    values = []
+    for row in sample_evidence(model, 6, seed=11):
+        lam = [None] * c.n_nodes
+        for node in range(c.n_nodes):
+            if c.op[node] == Op.INDICATOR:
+                var, s = int(c.ind_var[node]), int(c.ind_state[node])
+                o = row[var] if row[var] >= 0 else clamps.get(var, -1)
+                lam[node] = tg.one if o < 0 or o == s else tg.zero
+        values.append(upward_raw(plan, tg, lam))
+    values += [[_random_word(tg, rng) for _ in range(c.n_nodes)] for _ in range(4)]
+    checked = {0: 0, 1: 0}
+    for v in values:
+        for i in guarded:
+            kids, lam, view = t.kids(i), t.down_lambda(i), t.down_kids(i)
+            assert len(view) == len(kids) - 1 and not need[lam] and t.op[lam] == Op.INDICATOR
+            pos = [j for j, ch in enumerate(kids) if need[ch]]
+            vpos = [j for j, ch in enumerate(view) if need[ch]]
+            assert [kids[j] for j in pos] == [view[j] for j in vpos]
+            for bit, word in ((1, tg.one), (0, tg.zero)):
+                w = list(v)
+                w[lam] = word
+                full = mul_others(list(kids), pos, w, tg.mul)
+                if bit == 0:
+                    assert all(tg.to_fraction(x) == 0 for x in full), f"node {i}"
+                elif len(view) >= 2:
+                    assert _same_words(mul_others(list(view), vpos, w, tg.mul), full), f"node {i}"
+                else:
+                    assert _same_words(full, [tg.one]) and _same_words([tg.mul(w[kids[0]], tg.one)], [w[kids[0]]])
+                checked[bit] += 1
+    assert checked[0] == checked[1] == len(values) * len(guarded)
+
+
+def test_guarded_views_save_multiplications_on_the_rover(rover):
+    """The downward multiplications of the contract's pruned pass (prefix and suffix folds, other_j and
+    the terms) against the reduced views', counted on the schedule with no zero skipping: fewer."""
+    t = make(rover, "bfp32")
+    need = t.needs()
+
+    def count(kids) -> int:
+        pos = [j for j, c in enumerate(kids) if need[c]]
+        k = len(kids)
+        if k < 2:
+            return 0                                          # d itself (ADD-like)
+        pre = max(0, max(pos) - 1)                            # pre_2 .. pre_hi
+        suf = max(0, (k - 2) - min(pos))                      # suf_(k-3) .. suf_lo
+        both = sum(1 for j in pos if 0 < j < k - 1)           # other_j = pre_j * suf_j
+        return pre + suf + both + len(pos)
+    muls = [i for i in t.down if t.op[i] == Op.MUL]
+    full = sum(count(t.kids(i)) for i in muls)
+    reduced = sum(count(t.down_kids(i)) for i in muls)
+    assert reduced < full
+    assert sum(1 for i in muls if t.down_lambda(i) is not None) > len(muls) // 2

@@ -6,6 +6,7 @@ live value is ever overwritten. The C run on evidence that exercises a skipped f
 d = 0 whose term would have been a child's first) must equal the emulation bit for bit."""
 from __future__ import annotations
 
+from fractions import Fraction
 from functools import lru_cache
 
 import numpy as np
@@ -15,11 +16,11 @@ from c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_evidence,
 from conftest import ROOT, pgmpy_network
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.compile.api import compile_model
-from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.compile.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render, telemetry
 from iswhm_dsl.runtime.fixedpoint import Plan, clamps_of, downward_raw, run_batch, upward_raw
-from iswhm_dsl.runtime.tables import UP_MUL_SELECT, build_tables, leaves_first
+from iswhm_dsl.runtime.tables import DN_GUARD, UP_MUL_SELECT, build_tables, leaves_first
 from iswhm_dsl.runtime.targets import get_target
 from iswhm_dsl.runtime.work_buffer import ZERO_SLOT, d_layout, v_layout
 
@@ -62,27 +63,50 @@ def replay_upward(t) -> dict[int, int]:
     return content
 
 
+def expected_view(t, node: int, need: list[bool]) -> tuple[tuple[int, ...], int | None, int | None]:
+    """Oracle from op/ofs/child alone: a MUL node's downward view leaves out its first indicator child that
+    needs no derivative (lambda), which is its guard. Returns (view, lambda, guard)."""
+    kids = tuple(t.child[t.ofs[node]:t.ofs[node + 1]])
+    lam = None
+    if t.op[node] == Op.MUL:
+        lam = next((c for c in kids if t.op[c] == Op.INDICATOR and not need[c]), None)
+    view = kids if lam is None else tuple(c for k, c in enumerate(kids) if k != kids.index(lam))
+    return view, lam, lam
+
+
 def replay_downward(t, v_content: dict[int, int]) -> None:
     """Replay the downward schedule on d slots: a node finds its own d where dn_self says, a first term
-    lands in a free slot, every later term in the slot that holds its child; the posteriors then read
-    their indicator's slot (or the never-written slot 0)."""
+    lands in a free slot, every later term in the slot that holds its child; a MUL node (and a node whose
+    view left an indicator out) reads its guard's v first, then its view's children; the posteriors then
+    read their indicator's slot (or the never-written slot 0)."""
     need = t.needs()
     codes = [c for c, n in zip(t.dn_run_code, t.dn_run_n) for _ in range(n)]
     live = {t.root_d: t.root}
     seen = {t.root}
     vp = dp = 0
+    nonzero_param = (lambda slot: slot == t.one_slot if t.one_slot is not None else
+                     slot < len(t.param) and t.target.to_fraction(t.param[slot]) != 0)
     for k, (node, code) in enumerate(zip(t.down, codes)):
-        kids = t.kids(node)
+        kids, lam, guard = expected_view(t, node, need)
+        assert tuple(t.down_kids(node)) == kids
         assert live.pop(t.dn_self[k], None) == node, f"step {k}: node {node} does not find its d"
+        terms = [j for j, c in enumerate(kids) if need[c]]
+        if code & 0x80 or code & DN_GUARD:                 # the guard's v, then (MUL) the view's children
+            assert (v_content.get(t.dn_vc[vp]) == guard) if guard is not None else nonzero_param(t.dn_vc[vp])
+            vp += 1
+        else:
+            assert lam is None
         if code & 0x80:
-            terms = [j for j, c in enumerate(kids) if need[c]]
+            assert code & 0x3f == len(kids) and code >> 8 == sum(1 << j for j in terms)
             for j, c in enumerate(kids):                   # the MUL kernels read the other children's values
                 if terms == [j]:                           # its own term never uses it: any nonzero word
-                    assert t.dn_vc[vp + j] < len(t.param) and t.target.to_fraction(t.param[t.dn_vc[vp + j]]) != 0
+                    assert nonzero_param(t.dn_vc[vp + j])
                 else:
                     assert v_content.get(t.dn_vc[vp + j]) == c, f"step {k}: v of child {c} was overwritten"
             vp += len(kids)
-        for c in (c for c in kids if need[c]):
+        else:
+            assert code & 0x3f == len(terms) and (code & DN_GUARD != 0) == (lam is not None)
+        for c in (kids[j] for j in terms):
             entry = t.dn_dc[dp]
             dp += 1
             slot, first = entry >> 1, entry & 1
@@ -138,35 +162,88 @@ def test_d_layout_frees_a_node_slot_when_it_is_processed():
     assert lay.n_slots == 2 and lay.first == ((True,), (True,), (True,))
 
 
+def _emulated_passes(circuit, target, t, row, clamps):
+    """(v, d) of the emulation (contracts/fixedpoint.md) on one evidence row, in the tables' numbering."""
+    c = leaves_first(circuit)                              # the tables' node numbering
+    plan = Plan(c, target, t.served_vars)
+    lam = []
+    for i in range(c.n_nodes):
+        if c.op[i] == Op.INDICATOR:
+            var, s = int(c.ind_var[i]), int(c.ind_state[i])
+            o = row[var] if row[var] >= 0 else clamps.get(var, -1)
+            lam.append(target.one if o < 0 or o == s else target.zero)
+        else:
+            lam.append(None)
+    v = upward_raw(plan, target, lam)
+    return v, downward_raw(plan, target, v)
+
+
+def _is_zero(target):
+    return (lambda x: x[0] == 0) if target.kind == "bfp" else (lambda x: x == 0)
+
+
 def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
     """Rows where a scheduled node has d = 0 while one of its terms would be a child's first term and
     that child later gets a nonzero term (the case a stale slot would break)."""
-    c = leaves_first(circuit)                              # the tables' node numbering
-    plan = Plan(c, target, t.served_vars)
     first_of = {}                                          # child -> the parent holding its first term
     dp = 0
     need = t.needs()
     for node in t.down:
-        for ch in (ch for ch in t.kids(node) if need[ch]):
+        for ch in (ch for ch in t.down_kids(node) if need[ch]):
             if t.dn_dc[dp] & 1:
                 first_of[ch] = node
             dp += 1
+    zero = _is_zero(target)
     rows = []
     for r in range(len(ev)):
-        lam = []
-        for i in range(c.n_nodes):
-            if c.op[i] == Op.INDICATOR:
-                var, s = int(c.ind_var[i]), int(c.ind_state[i])
-                o = ev[r][var] if ev[r][var] >= 0 else clamps.get(var, -1)
-                lam.append(target.one if o < 0 or o == s else target.zero)
-            else:
-                lam.append(None)
-        v = upward_raw(plan, target, lam)
-        d = downward_raw(plan, target, v)
-        zero = (lambda x: x[0] == 0) if target.kind == "bfp" else (lambda x: x == 0)
+        v, d = _emulated_passes(circuit, target, t, ev[r], clamps)
         if any(zero(d[p]) and not zero(d[ch]) for ch, p in first_of.items()):
             rows.append(r)
     return rows
+
+
+def _zero_guard_rows(t, circuit, target, ev, clamps) -> list[int]:
+    """Rows where a scheduled node with d != 0 is skipped because its guard (a left-out indicator) is ZERO."""
+    zero = _is_zero(target)
+    rows = []
+    for r in range(len(ev)):
+        v, d = _emulated_passes(circuit, target, t, ev[r], clamps)
+        if any(t.down_guard(i) is not None and not zero(d[i]) and zero(v[t.down_guard(i)]) for i in t.down):
+            rows.append(r)
+    return rows
+
+
+def _c_equals_emulation(clamps, circuit, t, tg, ev, tmp_path) -> None:
+    """The generated C's f, d and posteriors on the rows ``ev`` equal the emulation's, bit for bit."""
+    meta = {"model": t.model, "target": tg.name}
+    files = c_render.render_all(t, meta)
+    layout = telemetry.layout_for(t, 8)
+    files.update(telemetry.render_c(layout, t.model, c_render.banner("iswhm_telemetry", meta)))
+    write_files(tmp_path, files)
+    exe = compile_harness(tmp_path, t.model, t.n_vars, BATCH_HARNESS, "batch",
+                          ["iswhm_eval.c", f"{t.model}_tables.c", "iswhm_telemetry.c"])
+    raw = run_rows(exe, ev.astype(np.int16).tobytes())
+    want = run_batch(circuit, tg, ev, clamps, t.floor_raw, served=t.served_vars)
+    S = len(want["slots"])
+    rec = np.dtype([("f", want["f"].dtype), ("d", want["d"].dtype, (S,)), ("q", want["posterior"].dtype, (S,)),
+                    ("flag", "u1"), ("packet", "u1", (layout.n_bytes,))])
+    got = np.frombuffer(raw, dtype=rec)
+    assert got["f"].tobytes() == want["f"].tobytes()
+    assert got["d"].tobytes() == want["d"].tobytes()
+    assert got["q"].tobytes() == want["posterior"].tobytes()
+
+
+@pytest.mark.parametrize("target", ["bfp32", "q15@14"])
+def test_zero_guards_skip_nodes_exactly_in_c(target, tmp_path):
+    """Evidence where nodes with d != 0 are skipped because their guard (a left-out unserved indicator) is
+    ZERO: the C equals the emulation bit for bit, run twice over the rows (stale slots)."""
+    model, circuit = network("rover")
+    t = tables("rover", target)
+    tg = get_target(target)
+    ev = sample_evidence(model, 40, seed=8)
+    rows = _zero_guard_rows(t, circuit, tg, ev, clamps_of(model))
+    assert len(rows) >= 5                                  # the case happens on realistic evidence
+    _c_equals_emulation(clamps_of(model), circuit, t, tg, np.concatenate([ev[rows], ev[rows[::-1]]]), tmp_path)
 
 
 @pytest.mark.parametrize("target", ["bfp32", "q31@30"])
@@ -180,18 +257,26 @@ def test_skipped_first_terms_leave_valid_slots_in_c(target, tmp_path):
     rows = _skipped_first_rows(t, circuit, tg, ev, clamps_of(model))
     assert len(rows) >= 5                                  # the case happens on realistic evidence
     ev = np.concatenate([ev[rows], ev[rows[::-1]]])       # and runs twice, over stale slots
-    meta = {"model": t.model, "target": tg.name}
-    files = c_render.render_all(t, meta)
-    layout = telemetry.layout_for(t, 8)
-    files.update(telemetry.render_c(layout, t.model, c_render.banner("iswhm_telemetry", meta)))
-    write_files(tmp_path, files)
-    exe = compile_harness(tmp_path, t.model, t.n_vars, BATCH_HARNESS, "batch",
-                          ["iswhm_eval.c", f"{t.model}_tables.c", "iswhm_telemetry.c"])
-    raw = run_rows(exe, ev.astype(np.int16).tobytes())
-    want = run_batch(circuit, tg, ev, clamps_of(model), t.floor_raw, served=t.served_vars)
-    S = len(want["slots"])
-    rec = np.dtype([("f", want["f"].dtype), ("d", want["d"].dtype, (S,)), ("q", want["posterior"].dtype, (S,)),
-                    ("flag", "u1"), ("packet", "u1", (layout.n_bytes,))])
-    got = np.frombuffer(raw, dtype=rec)
-    assert got["d"].tobytes() == want["d"].tobytes()
-    assert got["q"].tobytes() == want["posterior"].tobytes()
+    _c_equals_emulation(clamps_of(model), circuit, t, tg, ev, tmp_path)
+
+
+@pytest.mark.parametrize("target", ["bfp32", "q31@30"])
+def test_a_circuit_without_a_nonzero_parameter_guards_with_a_one_slot(target, tmp_path):
+    """No nonzero parameter to serve as the never-ZERO guard of an unguarded MUL view: the tables add one
+    v slot that iswhm_init sets to ONE. Circuit over A, B (health: A only) with one parameter p = 0:
+    s = a0 + a1, m = MUL(s, a0) (both children need: unguarded), g1 = MUL(a1, b1) (view (a1): d passed
+    on), g2 = MUL(a0, b0, s) (view (a0, s)), z = MUL(p, a0); root = m + g1 + g2 + z. Every evidence set:
+    the C equals the emulation bit for bit."""
+    circuit = make_circuit([0, 0, 0, 0, int(Op.ADD), int(Op.MUL), int(Op.MUL), int(Op.MUL), int(Op.PARAM),
+                            int(Op.MUL), int(Op.ADD)],
+                           [(), (), (), (), (0, 1), (4, 0), (1, 3), (0, 2, 4), (), (8, 0), (5, 6, 7, 9)],
+                           {0: (0, 0), 1: (0, 1), 2: (1, 0), 3: (1, 1)}, {8: (Fraction(0), ())}, 10, ("A", "B"),
+                           (("x", "y"), ("x", "y")))
+    tg = get_target(target)
+    t = build_tables(circuit, tg, "tiny", {}, [0], 0, "health")
+    assert t.one_slot == t.n_v - 1 and t.unread_slot() == t.one_slot
+    assert sorted(t.down_lambda(i) for i in t.down if t.down_lambda(i) is not None) == sorted(
+        t.slot_node[s] for s in (2, 3))                     # g1 and g2 leave out b1 and b0
+    replay_downward(t, replay_upward(t))
+    ev = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)] * 2, dtype=np.int16)
+    _c_equals_emulation({}, circuit, t, tg, ev, tmp_path)

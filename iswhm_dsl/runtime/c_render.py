@@ -21,7 +21,8 @@ from dataclasses import dataclass
 
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS, UP_MUL_SELECT, Tables,
+from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DN_GUARD, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS,
+                                     UP_MUL_SELECT, Tables,
                                      ctype_for)
 
 FORMAT = "iswhm-tables/1"
@@ -421,12 +422,19 @@ def _select_kernels() -> str:
 
 
 # The downward pass walks runs of the pruned schedule (Tables.down_schedule, root first) with one kernel
-# per (op, fan-in), like the upward pass: per run its code (ADD: terms per node; MUL: fan-in | 1 << 7 |
-# mask << 8) and node count; per node its d slot (dn_self); the per-edge arrays are consumed in order,
-# vp over dn_vc (the v slots of a MUL node's children) and dp over dn_dc (one entry per term: the child's
-# d slot << 1 | first). Only the children with a term (bit set in the MUL mask mk, or listed for an ADD)
-# get one; no parameter ever does. Each kernel is the body of one node, run with di != 0 (a node whose d
-# is ZERO passes only ZERO terms: skipped), its entries at ep and its children's v slots at vp.
+# per (op, fan-in), like the upward pass: per run its code (ADD: terms per node, | 1 << 6 when guarded; MUL:
+# fan-in | 1 << 7 | mask << 8) and node count; per node its d slot (dn_self); the per-edge arrays are
+# consumed in order, vp over dn_vc (per MUL node its guard's v slot, then the v slots of its children) and
+# dp over dn_dc (one entry per term: the child's d slot << 1 | first). All of it describes each node's
+# downward view (Tables.down_kids): a MUL node with an indicator child lambda that needs no derivative is
+# run as the node without lambda -- bit for bit the contract's terms when v[lambda] is ONE (the proof is
+# at Tables.down_lambda); a reduced node of one child passes d itself, like an ADD node (the guarded ADD
+# kernel). Every MUL node and every guarded ADD node first tests its guard (Tables.down_guard: lambda, or
+# a nonzero parameter when there is none): when it is ZERO every term is ZERO and the node is skipped.
+# Only the children with a term (bit set in the MUL mask mk, or listed for an ADD) get one; no parameter
+# ever does. Each kernel is the body of one node, run with di != 0 (a node whose d is ZERO passes only ZERO
+# terms: skipped) and its guard not ZERO, its entries at ep and its children's v slots at vp (the guard at
+# vp[-1]).
 def _term(mask: int, value: str) -> str:
     return f"if ((mk & {mask}u) != 0u) {{\n    e = *ep++;\n    t = {value};\n    ISWHM_PUT(e, t);\n}}"
 
@@ -460,41 +468,48 @@ _MULJ = ("/* one child j gets a term: other_j = pre_j * suf_j by the contract's 
 class DownKernel:
     """One downward kernel: run over the nodes of a run whose (op, fan-in, mask) selects it."""
 
-    when: str | None                 # C condition on the run (n = code & 0x7f, mk = code >> 8); None: the rest
+    when: str | None                 # C condition on the run (n = code & 0x3f, mk = code >> 8); None: the rest
     params: str                      # what the run passes: "n", "mk" or "n, mk"
-    step: str | None                 # how far vp moves per node (None: ADD, no values read)
+    step: str | None                 # how far vp moves per node, the guard included (None: ADD, no values read)
     ints: str                        # integer locals besides s
     words: str                       # word locals besides di
     body: str                        # one node with di != 0: its entries at ep, its children's v slots at vp
     setup: str = ""                  # once per run
 
 
-DOWNWARD = {
-    "add": DownKernel("(code & 0x80u) == 0u", "n", None, "j, e", "",
-                      "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"),
-    "mul2": DownKernel("n == 2u", "mk", "2u", "e", "x0, x1, t",
+_ADD_BODY = "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"
+DOWNWARD = {   # in dispatch order: a run takes the first kernel whose condition holds
+    "gadd": DownKernel(f"(code & {DN_GUARD}u) != 0u", "n", "1u", "j, e", "", _ADD_BODY),
+    "add": DownKernel("(code & 0x80u) == 0u", "n", None, "j, e", "", _ADD_BODY),
+    "mul2": DownKernel("n == 2u", "mk", "3u", "e", "x0, x1, t",
                        "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
                        + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
-    "mul3": DownKernel("n == 3u", "mk", "3u", "e", "x0, x1, x2, t", _MUL3),
-    "mul4": DownKernel("n == 4u", "mk", "4u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
-    "mulj": DownKernel("(mk & (mk - 1u)) == 0u", "n, mk", "n", "i, j, e", "p, q, t", _MULJ,
+    "mul3": DownKernel("n == 3u", "mk", "4u", "e", "x0, x1, x2, t", _MUL3),
+    "mul4": DownKernel("n == 4u", "mk", "5u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
+    "mulj": DownKernel("(mk & (mk - 1u)) == 0u", "n, mk", "n + 1u", "i, j, e", "p, q, t", _MULJ,
                        "for (j = 0u; j + 1u < n && ((mk >> j) & 1u) == 0u; ++j) {   /* the one child with a term */\n}\n"),
-    "mul": DownKernel(None, "n, mk", "n", "", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
+    "mul": DownKernel(None, "n, mk", "n + 1u", "", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
 }
 
 
 def _downward_kernel(name: str, t: Tables) -> str:
-    """One run function: the kernel's body for each of the run's cnt nodes whose d is not ZERO; every node
-    moves dp past its terms and (MUL) vp past its children, and clears its d slot (see ISWHM_PUT)."""
+    """One run function: the kernel's body for each of the run's cnt nodes whose d is not ZERO and (a
+    kernel that reads values) whose guard v[vp[-1]] is not ZERO; every node moves dp past its terms and vp
+    past its guard and children, and clears its d slot when it is not ZERO (see ISWHM_PUT)."""
     k = DOWNWARD[name]
     sl, vc, dc = ctype_for(t.dn_self), ctype_for(t.dn_vc), ctype_for(t.dn_dc)
     params = ", ".join(f"uint32_t {x.strip()}" for x in k.params.split(","))
-    terms = "n" if k.step is None else "iswhm_bits(mk)"
-    values = "" if k.step is None else f"\n        vp += {k.step};"
-    vdecl = "" if k.step is None else f"    const {vc} *vp = cur->vp;\n"
-    vsave = "" if k.step is None else "    cur->vp = vp;\n"
+    terms = "iswhm_bits(mk)" if "mk" in k.params else "n"
     ints = ", ".join(["s"] + ([k.ints] if k.ints else []))
     words = ", ".join(["di"] + ([k.words] if k.words else []))
+    body = _indent("ep = dp;\n" + k.body, 12)
+    vdecl = vsave = values = ""
+    if k.step is not None:
+        body = (f"            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {{     /* the guard: ZERO makes every term ZERO */\n"
+                f"{_indent(body, 4)}\n            }}")
+        vdecl = f"    const {vc} *vp = cur->vp + 1;             /* past the first node's guard */\n"
+        vsave = "    cur->vp = vp - 1;\n"
+        values = f"\n        vp += {k.step};"
     return f"""static void iswhm_down_{name}(iswhm_cursor_t *cur, uint32_t cnt, {params})
 {{
     const {sl} *sp = cur->sp;
@@ -508,8 +523,7 @@ def _downward_kernel(name: str, t: Tables) -> str:
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {{
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-{_indent(k.body, 12)}
+{body}
         }}
         dp += nt;{values}
     }}
@@ -526,6 +540,14 @@ def _fill4(array: str, lo: str, hi: str, count: int, value: str, what: str) -> s
     lines += [f"        {array}[k{f' + {j}u' if j else ''}] = {value};" for j in range(4)] + ["    }"]
     lines += [f"    {array}[{hi} - {j}u] = {value};" for j in range(count % 4, 0, -1)]
     return "\n".join(lines)
+
+
+def _one_slot_init(t: Tables) -> str:
+    """iswhm_init's store of ONE into the extra v slot that guards the MUL views when no parameter is
+    nonzero (Tables.one_slot; none otherwise)."""
+    if t.one_slot is None:
+        return ""
+    return f"    W.v[{t.one_slot}u] = ISWHM_ONE;              /* never ZERO: the downward guard of the MUL views */\n"
 
 
 def _observe_clamps(t: Tables) -> str:
@@ -717,7 +739,7 @@ void iswhm_init(void)
         W.v[k] = {m}_param[k];
     }}
     W.d[0] = ISWHM_ZERO;
-    iswhm_unobserve_all();
+{_one_slot_init(t)}    iswhm_unobserve_all();
 }}
 
 int iswhm_observe(uint32_t var, uint32_t state)
@@ -889,7 +911,7 @@ void iswhm_differentiate(void)
     for (r = 0u; r < {M}_N_DN_RUNS; ++r) {{   /* runs of one kernel over the pruned schedule, root first */
         code = {m}_dn_run_code[r];
         cnt = {m}_dn_run_n[r];
-        n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+        n = code & 0x3fu;                  /* ADD: terms per node; MUL: fan-in (of the downward view) */
         mk = code >> 8;                    /* MUL: bit j set when child j receives a term */
 {_downward_dispatch(8)}
     }}

@@ -26,11 +26,13 @@ up_child   edges          upward order (:attr:`Tables.up_order`): the v slots of
 up_run_*   runs           per run of one (op, fan-in) storing into consecutive v slots: op, fan-in,
                           node count, first v slot
 dn_self    scheduled      the downward schedule (:attr:`Tables.down`, root first): each node's d slot
-dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms;
-                          MUL: fan-in (bits 0-6), 1 << 7, bit 8 + j set when child j receives a term)
-                          and the node count
-dn_vc      MUL children   per scheduled MUL node of fan-in >= 2 the v slots of all its children (a value
-                          no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`)
+dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms, | 1 << 6
+                          when guarded; MUL: fan-in (bits 0-5), 1 << 7, bit 8 + j set when child j receives
+                          a term) and the node count; all of it over each node's downward view
+                          (:meth:`Tables.down_kids`)
+dn_vc      MUL children   per scheduled MUL view of fan-in >= 2 and per guarded node: its guard's v slot
+                          (:meth:`Tables.down_guard`), then the v slots of the view's children if it is a MUL
+                          (a value no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`)
 dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term
 post_d     slots          the d slot of every indicator slot (0: the ZERO word; unserved variables)
 ========== ============== ==============================================================================
@@ -61,6 +63,7 @@ _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op
 # indicator is, else the left fold of the other children in their order. Exact: an indicator is ONE or
 # ZERO, and mul(ONE, x) = mul(x, ONE) = x, mul(0, x) = mul(x, 0) = 0 bit for bit in every target.
 UP_MUL_SELECT = 6
+DN_GUARD = 1 << 6                   # dn_run_code of a guarded ADD view (Tables.down_guard; fan-in <= 24 < 64)
 CANONICAL_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp", "health")
 DOWN_ARRAYS = ("dn_self", "dn_run_code", "dn_run_n", "dn_vc", "dn_dc", "post_d")
 CIRCUIT_ONLY = ("op", "ofs", "child", "arg", "slot_node")   # canonical rows the evaluator never reads (not in flash)
@@ -187,9 +190,55 @@ class Tables:
         return self._cached("_down", make)
 
     def down_terms(self) -> list[list[int]]:
-        """Per scheduled node, the positions of its children that receive a derivative term."""
+        """Per scheduled node, the positions in its downward view (:meth:`down_kids`) of the children that
+        receive a derivative term."""
         need = self.needs()
-        return [[j for j, c in enumerate(self.kids(i)) if need[c]] for i in self.down]
+        return [[j for j, c in enumerate(self.down_kids(i)) if need[c]] for i in self.down]
+
+    def down_lambda(self, i: int) -> int | None:
+        """The indicator scheduled node ``i``'s downward view leaves out: for a MUL node, its first
+        indicator child that needs no derivative (its variable is not served), else None.
+
+        Why the reduced view is the contract's sequence bit for bit. Let lambda = c_p; an indicator is
+        exactly ONE or ZERO, and lambda gets no term.
+        * v[lambda] = ZERO: every term of the node is for some c_j, j != p, and other_j is a fold over the
+          other children, lambda among them; mul(0, x) = mul(x, 0) = 0 in every target, so each fold is
+          ZERO from lambda on, other_j = ZERO, the term mul(d, 0) = 0 and add(d[c_j], 0) = d[c_j]: the node
+          passes nothing down, exactly like a node whose d is ZERO (it still clears its own d slot and
+          moves its cursors). lambda is the node's guard (:meth:`down_guard`).
+        * v[lambda] = ONE: mul(ONE, x) = mul(x, ONE) = x bit for bit in every target (q15@F, q31@F: the
+          product x * 2^F rounds back to x; float32: exact; bfp32: x's mantissa times 2^31, shift 31, no
+          rounding bit), so a left fold with the factor ONE removed is the same word (pre over
+          (a, lambda, b) = mul(mul(a, ONE), b) = mul(a, b)), and so is a right fold; a side whose only
+          factor was lambda is ONE, and mul(ONE, S) = S is the other side alone. Hence for j != p the
+          contract's other_j is bit for bit other_j' of the *reduced* node: the children without lambda,
+          in their order, with the same needed children (e.g. (a, lambda, b, c): other_2 =
+          mul(mul(a, lambda), c) = mul(a, c) = the reduced node's other_1; suf_0 = mul(lambda, mul(b, c)) =
+          mul(b, c) = the reduced suf_0, so other_0 = the reduced other_0). The terms come in the same order, so
+          every d[c_j] receives the same words in the same order. A reduced node of one child x: other =
+          ONE (lambda alone), the term mul(d, ONE) = d: x gets d itself, like an ADD node's term.
+        tests/test_tables.py checks both cases against the emulation's own folds."""
+        if self.op[i] != _MUL:
+            return None
+        need = self.needs_cached()
+        return next((c for c in self.kids(i) if self.op[c] == _IND and not need[c]), None)
+
+    def down_kids(self, i: int) -> tuple[int, ...]:
+        """The downward view of scheduled node ``i``: its children without :meth:`down_lambda`."""
+        kids = self.kids(i)
+        lam = self.down_lambda(i)
+        if lam is None:
+            return kids
+        p = kids.index(lam)
+        return kids[:p] + kids[p + 1:]
+
+    def down_guard(self, i: int) -> int | None:
+        """The node whose v the kernel of scheduled node ``i`` tests first (ZERO: the node is skipped):
+        :meth:`down_lambda`, or None (the kernel of a MUL view then tests :meth:`unread_slot`, never ZERO)."""
+        return self.down_lambda(i)
+
+    def needs_cached(self) -> list[bool]:
+        return self._cached("_needs", self.needs)
 
     @property
     def up_order(self) -> tuple[int, ...]:
@@ -236,7 +285,7 @@ class Tables:
     def v_persistent(self) -> set[int]:
         """Inner values that must survive the upward pass: the root and those the downward pass reads."""
         return {self.root} | {c for i, pos in zip(self.down, self.down_terms())
-                              for j, c in enumerate(self.kids(i)) if self.down_reads(i, pos, j)}
+                              for j, c in enumerate(self.down_kids(i)) if self.down_reads(i, pos, j)}
 
     def v_layout(self) -> VLayout:
         """v slots (work_buffer.v_layout): persistent for :meth:`v_persistent`, shared by liveness for
@@ -247,36 +296,51 @@ class Tables:
         return self._cached("_v_layout", make)
 
     def down_reads(self, i: int, pos: list[int], j: int) -> bool:
-        """Whether the downward pass needs v of child j of scheduled node i (``pos``: its children with a
-        term). A MUL of two or more children forms the products of the other children; but no kernel uses
-        v[c_j] in c_j's own term, so when c_j is the only child with a term its value need not survive the
+        """Whether the downward pass needs v of child j of scheduled node i's downward view
+        (:meth:`down_kids`; ``pos``: its children with a term). The guard (:meth:`down_guard`) is read
+        too: a left-out indicator keeps its row anyway. A MUL view of two or more children forms the
+        products of the other children; but no kernel uses v[c_j] in c_j's own term, so when c_j is the only child with a term its value need not survive the
         upward pass. The kernels still load that slot (zero tests, a uniform load), and whatever it
         holds the term is the same: the products for c_j leave it out, and a zero there only sends the
         node to iswhm_mul_down, where it counts as a zero child -- the only one: other_j is formed by
         the same two folds; or one more: another child is zero, so c_j's term is ZERO either way.
         ``dn_vc`` points such a load at :meth:`unread_slot`."""
-        return self.op[i] == _MUL and len(self.kids(i)) >= 2 and pos != [j]
+        return self.op[i] == _MUL and len(self.down_kids(i)) >= 2 and pos != [j]
 
     def unread_slot(self) -> int:
-        """The v slot the downward kernels load for a value they do not use (see :meth:`down_reads`): a
-        parameter that is not zero, so the load never sends a node to the slow zero path (slot 0 when
-        every parameter is zero: still exact)."""
-        return next((k for k, x in enumerate(self.param) if self.target.to_fraction(x) != 0), 0)
+        """The v slot the downward kernels load for a value they do not use (see :meth:`down_reads`) and
+        the guard of a MUL view that has none (:meth:`down_guard`): a word that is never ZERO, so the load
+        never sends a node to the slow zero path nor skips it -- a nonzero parameter, or when there is none
+        one extra v slot past the layout's (:attr:`one_slot`) that iswhm_init sets to ONE."""
+        if self.one_slot is not None:
+            return self.one_slot
+        return next(k for k, x in enumerate(self.param) if self.target.to_fraction(x) != 0)
+
+    @property
+    def one_slot(self) -> int | None:
+        """The extra v slot holding ONE when no parameter is nonzero (else None: a parameter serves)."""
+        def make():
+            nonzero = any(self.target.to_fraction(x) != 0 for x in self.param)
+            return -1 if nonzero else self.v_layout().n_slots
+        slot = self._cached("_one_slot", make)
+        return None if slot < 0 else slot
 
     def d_layout(self) -> DLayout:
         """d slots (work_buffer.d_layout) for the nodes that receive a derivative; served indicators
         keep theirs to the end."""
         def make():
-            terms = [[self.kids(i)[j] for j in pos] for i, pos in zip(self.down, self.down_terms())]
+            terms = [[self.down_kids(i)[j] for j in pos] for i, pos in zip(self.down, self.down_terms())]
             keep = {self.slot_node[s] for s in range(self.n_slots)}
             return d_layout(self.n_nodes, self.root, list(self.down), terms, keep)
         return self._cached("_d_layout", make)
 
     def down_schedule(self) -> dict[str, tuple[int, ...]]:
-        """The downward pass as the C walks it: per scheduled node ``dn_self`` (its d slot); per run of
-        consecutive nodes with one code (``dn_run_code``, ``dn_run_n``: code and node count), the code
-        being ADD: the number of terms (also a MUL of one child: its term is d[i] too); MUL: fan-in |
-        1 << 7 | needed-children mask << 8; per MUL node of fan-in >= 2 the v slots of all its children
+        """The downward pass as the C walks it, over each node's downward view (:meth:`down_kids`): per
+        scheduled node ``dn_self`` (its d slot); per run of consecutive nodes with one code
+        (``dn_run_code``, ``dn_run_n``: code and node count), the code being ADD: the number of terms (also
+        a MUL view of one child: its term is d[i] too), | DN_GUARD when the view left out an indicator;
+        MUL: fan-in | 1 << 7 | needed-children mask << 8; per MUL view of fan-in >= 2 and per guarded ADD
+        view its guard's v slot (:meth:`down_guard`), then (MUL) the v slots of all the view's children
         (``dn_vc``, concatenated); per term the child's d slot << 1 | 1 when it is the child's first term
         (``dn_dc``, concatenated); per indicator slot the d slot the posterior reads (``post_d``, 0 = the
         never-written ZERO word)."""
@@ -284,11 +348,15 @@ class Tables:
             vs, dl, unread = self.v_layout().slot, self.d_layout(), self.unread_slot()
             self_slot, code, vc, dc = [], [], [], []
             for i, pos, first in zip(self.down, self.down_terms(), dl.first):
-                kids = self.kids(i)
+                kids, g = self.down_kids(i), self.down_guard(i)
                 self_slot.append(dl.slot[i])
                 if self.op[i] == _MUL and len(kids) >= 2:
                     code.append(len(kids) | 1 << 7 | sum(1 << (8 + j) for j in pos))
+                    vc.append(unread if g is None else vs[g])
                     vc.extend(vs[c] if self.down_reads(i, pos, j) else unread for j, c in enumerate(kids))
+                elif g is not None:
+                    code.append(len(pos) | DN_GUARD)
+                    vc.append(vs[g])
                 else:
                     code.append(len(pos))
                 dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
@@ -336,7 +404,7 @@ class Tables:
 
     @property
     def n_v(self) -> int:
-        return self.v_layout().n_slots
+        return self.v_layout().n_slots + (self.one_slot is not None)
 
     @property
     def n_d(self) -> int:

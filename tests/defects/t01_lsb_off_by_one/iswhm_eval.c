@@ -386,6 +386,36 @@ typedef struct {
     const uint8_t *dp;
 } iswhm_cursor_t;
 
+static void iswhm_down_gadd(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = n;
+    uint32_t s, j, e;
+    iswhm_word_t di;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                for (j = 0u; j < n; ++j) {
+                    e = ep[j];
+                    ISWHM_PUT(e, di);
+                }
+            }
+        }
+        dp += nt;
+        vp += 1u;
+    }
+    cur->sp = sp;
+    cur->vp = vp - 1;
+    cur->dp = dp;
+}
+
 static void iswhm_down_add(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
 {
     const uint8_t *sp = cur->sp;
@@ -414,7 +444,7 @@ static void iswhm_down_add(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
 static void iswhm_down_mul2(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
-    const uint8_t *vp = cur->vp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
     const uint8_t *dp = cur->dp;
     const uint8_t *ep;
     const uint32_t nt = iswhm_bits(mk);
@@ -425,33 +455,35 @@ static void iswhm_down_mul2(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-            /* other_0 = v[c1], other_1 = v[c0] */
-            x0 = W.v[vp[0]];
-            x1 = W.v[vp[1]];
-            if ((mk & 1u) != 0u) {
-                e = *ep++;
-                t = iswhm_mul(di, x1);
-                ISWHM_PUT(e, t);
-            }
-            if ((mk & 2u) != 0u) {
-                e = *ep++;
-                t = iswhm_mul(di, x0);
-                ISWHM_PUT(e, t);
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                /* other_0 = v[c1], other_1 = v[c0] */
+                x0 = W.v[vp[0]];
+                x1 = W.v[vp[1]];
+                if ((mk & 1u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, x1);
+                    ISWHM_PUT(e, t);
+                }
+                if ((mk & 2u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, x0);
+                    ISWHM_PUT(e, t);
+                }
             }
         }
         dp += nt;
-        vp += 2u;
+        vp += 3u;
     }
     cur->sp = sp;
-    cur->vp = vp;
+    cur->vp = vp - 1;
     cur->dp = dp;
 }
 
 static void iswhm_down_mul3(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
-    const uint8_t *vp = cur->vp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
     const uint8_t *dp = cur->dp;
     const uint8_t *ep;
     const uint32_t nt = iswhm_bits(mk);
@@ -462,43 +494,45 @@ static void iswhm_down_mul3(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-            /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */
-            x0 = W.v[vp[0]];
-            x1 = W.v[vp[1]];
-            x2 = W.v[vp[2]];
-            if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {
-                iswhm_mul_down(vp, ep, 3u, di, mk);
-            } else {
-                if ((mk & 1u) != 0u) {
-                    e = *ep++;
-                    t = iswhm_mul(di, iswhm_mul(x1, x2));
-                    ISWHM_PUT(e, t);
-                }
-                if ((mk & 2u) != 0u) {
-                    e = *ep++;
-                    t = iswhm_mul(di, iswhm_mul(x0, x2));
-                    ISWHM_PUT(e, t);
-                }
-                if ((mk & 4u) != 0u) {
-                    e = *ep++;
-                    t = iswhm_mul(di, iswhm_mul(x0, x1));
-                    ISWHM_PUT(e, t);
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */
+                x0 = W.v[vp[0]];
+                x1 = W.v[vp[1]];
+                x2 = W.v[vp[2]];
+                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {
+                    iswhm_mul_down(vp, ep, 3u, di, mk);
+                } else {
+                    if ((mk & 1u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x1, x2));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 2u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x0, x2));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 4u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x0, x1));
+                        ISWHM_PUT(e, t);
+                    }
                 }
             }
         }
         dp += nt;
-        vp += 3u;
+        vp += 4u;
     }
     cur->sp = sp;
-    cur->vp = vp;
+    cur->vp = vp - 1;
     cur->dp = dp;
 }
 
 static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
-    const uint8_t *vp = cur->vp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
     const uint8_t *dp = cur->dp;
     const uint8_t *ep;
     const uint32_t nt = iswhm_bits(mk);
@@ -509,56 +543,58 @@ static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-            /* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3
-               (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */
-            x0 = W.v[vp[0]];
-            x1 = W.v[vp[1]];
-            x2 = W.v[vp[2]];
-            x3 = W.v[vp[3]];
-            if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {
-                iswhm_mul_down(vp, ep, 4u, di, mk);
-            } else {
-                if ((mk & 3u) != 0u) {
-                    q = iswhm_mul(x2, x3);
-                    if ((mk & 1u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(x1, q));
-                        ISWHM_PUT(e, t);
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                /* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3
+                   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */
+                x0 = W.v[vp[0]];
+                x1 = W.v[vp[1]];
+                x2 = W.v[vp[2]];
+                x3 = W.v[vp[3]];
+                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {
+                    iswhm_mul_down(vp, ep, 4u, di, mk);
+                } else {
+                    if ((mk & 3u) != 0u) {
+                        q = iswhm_mul(x2, x3);
+                        if ((mk & 1u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(x1, q));
+                            ISWHM_PUT(e, t);
+                        }
+                        if ((mk & 2u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(x0, q));
+                            ISWHM_PUT(e, t);
+                        }
                     }
-                    if ((mk & 2u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(x0, q));
-                        ISWHM_PUT(e, t);
-                    }
-                }
-                if ((mk & 12u) != 0u) {
-                    p = iswhm_mul(x0, x1);
-                    if ((mk & 4u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(p, x3));
-                        ISWHM_PUT(e, t);
-                    }
-                    if ((mk & 8u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(p, x2));
-                        ISWHM_PUT(e, t);
+                    if ((mk & 12u) != 0u) {
+                        p = iswhm_mul(x0, x1);
+                        if ((mk & 4u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(p, x3));
+                            ISWHM_PUT(e, t);
+                        }
+                        if ((mk & 8u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(p, x2));
+                            ISWHM_PUT(e, t);
+                        }
                     }
                 }
             }
         }
         dp += nt;
-        vp += 4u;
+        vp += 5u;
     }
     cur->sp = sp;
-    cur->vp = vp;
+    cur->vp = vp - 1;
     cur->dp = dp;
 }
 
 static void iswhm_down_mulj(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
-    const uint8_t *vp = cur->vp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
     const uint8_t *dp = cur->dp;
     const uint8_t *ep;
     const uint32_t nt = iswhm_bits(mk);
@@ -571,36 +607,38 @@ static void iswhm_down_mulj(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint3
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-            /* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero
-               child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */
-            q = W.v[vp[n - 1u]];
-            for (i = n - 1u; i-- > j + 1u;) {
-                q = iswhm_mul(W.v[vp[i]], q);
-            }
-            if (j >= 1u) {
-                p = W.v[vp[0]];
-                for (i = 1u; i < j; ++i) {
-                    p = iswhm_mul(p, W.v[vp[i]]);
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                /* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero
+                   child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */
+                q = W.v[vp[n - 1u]];
+                for (i = n - 1u; i-- > j + 1u;) {
+                    q = iswhm_mul(W.v[vp[i]], q);
                 }
-                q = j + 1u < n ? iswhm_mul(p, q) : p;
+                if (j >= 1u) {
+                    p = W.v[vp[0]];
+                    for (i = 1u; i < j; ++i) {
+                        p = iswhm_mul(p, W.v[vp[i]]);
+                    }
+                    q = j + 1u < n ? iswhm_mul(p, q) : p;
+                }
+                t = iswhm_mul(di, q);
+                e = ep[0];
+                ISWHM_PUT(e, t);
             }
-            t = iswhm_mul(di, q);
-            e = ep[0];
-            ISWHM_PUT(e, t);
         }
         dp += nt;
-        vp += n;
+        vp += n + 1u;
     }
     cur->sp = sp;
-    cur->vp = vp;
+    cur->vp = vp - 1;
     cur->dp = dp;
 }
 
 static void iswhm_down_mul(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
-    const uint8_t *vp = cur->vp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
     const uint8_t *dp = cur->dp;
     const uint8_t *ep;
     const uint32_t nt = iswhm_bits(mk);
@@ -611,14 +649,16 @@ static void iswhm_down_mul(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32
         di = W.d[s];
         if (!ISWHM_IS_ZERO(di)) {
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
-            ep = dp;
-            iswhm_mul_down(vp, ep, n, di, mk);
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                iswhm_mul_down(vp, ep, n, di, mk);
+            }
         }
         dp += nt;
-        vp += n;
+        vp += n + 1u;
     }
     cur->sp = sp;
-    cur->vp = vp;
+    cur->vp = vp - 1;
     cur->dp = dp;
 }
 
@@ -644,9 +684,11 @@ void iswhm_differentiate(void)
     for (r = 0u; r < PUMP_N_DN_RUNS; ++r) {   /* runs of one kernel over the pruned schedule, root first */
         code = pump_dn_run_code[r];
         cnt = pump_dn_run_n[r];
-        n = code & 0x7fu;                  /* ADD: terms per node; MUL: fan-in */
+        n = code & 0x3fu;                  /* ADD: terms per node; MUL: fan-in (of the downward view) */
         mk = code >> 8;                    /* MUL: bit j set when child j receives a term */
-        if ((code & 0x80u) == 0u) {
+        if ((code & 64u) != 0u) {
+            iswhm_down_gadd(&cur, cnt, n);
+        } else if ((code & 0x80u) == 0u) {
             iswhm_down_add(&cur, cnt, n);
         } else if (n == 2u) {
             iswhm_down_mul2(&cur, cnt, mk);
