@@ -117,7 +117,7 @@ def replay_downward(t, v_content: dict[int, int]) -> None:
                 seen.add(c)
             else:
                 assert live.get(slot) == c, f"step {k}: child {c}'s term finds {live.get(slot)}"
-    assert vp == len(t.dn_vc) and dp == len(t.dn_dc)
+    assert vp + 1 == len(t.dn_vc) and nonzero_param(t.dn_vc[vp]) and dp == len(t.dn_dc)   # one unread entry at the end
     served = set(t.health) if t.derivatives == "health" else set(range(t.n_vars))
     for v in range(t.n_vars):
         for s in range(t.var_slot[v], t.var_slot[v + 1]):

@@ -495,7 +495,8 @@ DOWNWARD = {   # in dispatch order: a run takes the first kernel whose condition
 def _downward_kernel(name: str, t: Tables) -> str:
     """One run function: the kernel's body for each of the run's cnt nodes whose d is not ZERO and (a
     kernel that reads values) whose guard v[vp[-1]] is not ZERO; every node moves dp past its terms and vp
-    past its guard and children, and clears its d slot when it is not ZERO (see ISWHM_PUT)."""
+    past its guard and children (dn_vc ends in one unread entry, so vp, one past a guard, stays within the
+    array), and clears its d slot when it is not ZERO (see ISWHM_PUT)."""
     k = DOWNWARD[name]
     sl, vc, dc = ctype_for(t.dn_self), ctype_for(t.dn_vc), ctype_for(t.dn_dc)
     params = ", ".join(f"uint32_t {x.strip()}" for x in k.params.split(","))

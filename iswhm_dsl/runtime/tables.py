@@ -32,7 +32,8 @@ dn_run_*   runs           per run of one code: the code (ADD, or MUL of one chil
                           (:meth:`Tables.down_kids`)
 dn_vc      MUL children   per scheduled MUL view of fan-in >= 2 and per guarded node: its guard's v slot
                           (:meth:`Tables.down_guard`), then the v slots of the view's children if it is a MUL
-                          (a value no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`)
+                          (a value no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`);
+                          one more such slot at the end
 dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term
 post_d     slots          the d slot of every indicator slot (0: the ZERO word; unserved variables)
 ========== ============== ==============================================================================
@@ -341,7 +342,8 @@ class Tables:
         a MUL view of one child: its term is d[i] too), | DN_GUARD when the view left out an indicator;
         MUL: fan-in | 1 << 7 | needed-children mask << 8; per MUL view of fan-in >= 2 and per guarded ADD
         view its guard's v slot (:meth:`down_guard`), then (MUL) the v slots of all the view's children
-        (``dn_vc``, concatenated); per term the child's d slot << 1 | 1 when it is the child's first term
+        (``dn_vc``, concatenated, and one unread slot at the end: the C's pointer to a node's children,
+        one past its guard, stays within the array); per term the child's d slot << 1 | 1 when it is the child's first term
         (``dn_dc``, concatenated); per indicator slot the d slot the posterior reads (``post_d``, 0 = the
         never-written ZERO word)."""
         def make():
@@ -360,6 +362,7 @@ class Tables:
                 else:
                     code.append(len(pos))
                 dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
+            vc.append(unread)            # never read: the run loops' pointer, one past a guard, stays in the array
             runs: list[list[int]] = []
             for c in code:
                 if runs and runs[-1][0] == c:

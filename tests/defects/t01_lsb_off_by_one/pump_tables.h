@@ -52,7 +52,7 @@ extern const uint8_t pump_clamped[1];
 extern const uint8_t pump_dn_self[72];
 extern const uint16_t pump_dn_run_code[18];
 extern const uint8_t pump_dn_run_n[18];
-extern const uint8_t pump_dn_vc[149];
+extern const uint8_t pump_dn_vc[150];
 extern const uint8_t pump_dn_dc[108];
 extern const uint8_t pump_post_d[18];
 extern const uint8_t pump_up_child[196];
