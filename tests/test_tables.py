@@ -352,3 +352,21 @@ def test_guarded_views_save_multiplications_on_the_rover(rover):
     reduced = sum(count(t.down_kids(i)) for i in muls)
     assert reduced < full
     assert sum(1 for i in muls if t.down_lambda(i) is not None) > len(muls) // 2
+
+
+def test_a_flipped_guard_entry_is_refused_with_its_row(rover):
+    """The guard of a guarded view is the first dn_vc entry of its node: a flipped bit there (the C
+    would test another word) is refused on parse, naming that row."""
+    t = make(rover, "bfp32")
+    need = t.needs()
+    row = 0
+    for i in t.down:                                    # walk dn_vc as the kernels do to the first guard
+        view, lam, _ = expected_view(t, i, need)
+        if lam is not None:
+            break
+        row += (1 + len(view)) if t.op[i] == Op.MUL and len(view) >= 2 else 0
+    assert t.dn_vc[row] == t.v_layout().slot[lam]
+    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    bad = _flip_row(text, f"{t.model}_dn_vc", row, 1)
+    with pytest.raises(c_render.ParseError, match=rf"{t.model}_dn_vc row {row}:"):
+        c_render.parse_tables_c(bad, t.var_names, t.var_states)
