@@ -543,6 +543,15 @@ def _fill4(array: str, lo: str, hi: str, count: int, value: str, what: str) -> s
     return "\n".join(lines)
 
 
+def _param_copy(t: Tables) -> str:
+    """iswhm_init's copy of the parameters into v[] (none when the circuit has no parameter: a loop
+    `k < 0u` would not pass -Wtype-limits)."""
+    if not t.param:
+        return "    /* the circuit has no parameter */\n"
+    return (f"    uint32_t k;\n    for (k = 0u; k < ISWHM_P; ++k) {{\n        W.v[k] = {t.model}_param[k];\n"
+            "    }\n")
+
+
 def _one_slot_init(t: Tables) -> str:
     """iswhm_init's store of ONE into the extra v slot that guards the MUL views when no parameter is
     nonzero (Tables.one_slot; none otherwise)."""
@@ -735,11 +744,7 @@ void iswhm_unobserve_all(void)
 
 void iswhm_init(void)
 {{
-    uint32_t k;
-    for (k = 0u; k < ISWHM_P; ++k) {{
-        W.v[k] = {m}_param[k];
-    }}
-    W.d[0] = ISWHM_ZERO;
+{_param_copy(t)}    W.d[0] = ISWHM_ZERO;
 {_one_slot_init(t)}    iswhm_unobserve_all();
 }}
 

@@ -249,6 +249,8 @@ def q_floor_for(e_d: Fraction, e_f: Fraction, r_div: Fraction, eps: Fraction) ->
     if eps <= r_div:
         return None
     p = up(e_f + (e_d + e_f) / (eps - r_div))
+    if p == 0:                      # an exact circuit (no rounding before the division): any P(e) > 0 works,
+        p = Fraction(1, 2 ** 64)    # and the flag then fires for f = 0 only (floor_raw rounds up to 1)
     # The stated bound is itself rounded up (to 64 significant bits), which can put it a hair above
     # eps at exactly this floor; raise the floor a step at a time until the stated bound holds.
     for _ in range(64):
