@@ -12,7 +12,7 @@ import pytest
 import sympy
 
 from iswhm_dsl.compile import serialize
-from iswhm_dsl.compile.circuit import Op, make_circuit
+from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.verify import field, field_ve, polynomial
 from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
 from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions

@@ -38,7 +38,7 @@ def tables(name: str, target: str = "bfp32", derivatives: str = "health"):
 
 def replay_upward(t) -> dict[int, int]:
     """v slot -> node after the upward pass, checking every read of the upward schedule."""
-    P, L = len(t.param), len(t.param) + t.n_slots
+    L = len(t.param) + t.n_slots
     content = {s: s for s in range(L)}                     # leaves sit in their own rows
     outs = [first + j for first, n in zip(t.up_run_out, t.up_run_n) for j in range(n)]
     e = 0

@@ -251,7 +251,7 @@ def _parse_cpu(cur: _Cursor) -> OilTree:
         level, items, opener = stack[-1]
         tok = cur.peek()
         if tok.kind == "EOF":
-            raise SpecError.at("E600", f"block opened here is never closed: missing '}}'",
+            raise SpecError.at("E600", "block opened here is never closed: missing '}'",
                                cur.span(opener))
         if cur.at("}"):
             cur.next()

@@ -1024,7 +1024,7 @@ def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
         raise ParseError(f"line 1: {exc}") from None
     arrays: dict[str, list] = {}
     for match in _ARRAY.finditer(text):
-        ctype, name, length, body = match.group(1), match.group(2), int(match.group(3)), match.group(4)
+        name, length, body = match.group(2), int(match.group(3)), match.group(4)
         if not name.startswith(model + "_"):
             raise ParseError(f"array {name} does not carry the model prefix {model}_")
         key = name[len(model) + 1:]
