@@ -2,12 +2,13 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
 
 from iswhm_dsl.errors import SpecError
-from iswhm_dsl.nxt_sim.costs import OP_CYCLES, CostModel, parse_costs
+from iswhm_dsl.nxt_sim.costs import EDGE_CYCLES, OP_CYCLES, CostModel, parse_costs
 from iswhm_dsl.nxt_sim.oil import load
 
 OIL = load(Path(__file__).resolve().parents[1] / "specs" / "rover" / "rover.oil")
@@ -24,6 +25,16 @@ def test_cycles_and_circuit_pass():
     assert m.circuit_pass(100, 150, "q15") < m.circuit_pass(100, 150, "q31") < m.circuit_pass(100, 150)
     with pytest.raises(SpecError) as info:
         m.circuit_pass(1, 1, "float64")
+    assert info.value.code == "E613"
+
+
+def test_reasoning_is_priced_per_edge_from_the_measured_table():
+    m = CostModel()
+    for target, per_edge in EDGE_CYCLES.items():
+        assert m.reasoning(2262, target) == math.ceil(2262 * per_edge)
+    assert m.reasoning(100, "q15") < m.reasoning(100, "q31") < m.reasoning(100, "bfp32") < m.reasoning(100, "float32")
+    with pytest.raises(SpecError) as info:
+        m.reasoning(1, "float64")
     assert info.value.code == "E613"
 
 

@@ -6,10 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.model import Kind
 from iswhm_dsl.nxt_sim.costs import CostModel
 from iswhm_dsl.nxt_sim.iswhm_task import Commands, IswhmTask, certified_floor_raw
@@ -63,16 +61,30 @@ def run_world(task, ms=3000, faults=()):
     return world
 
 
-def test_cycle_cost_comes_from_the_circuit_operation_count(rover):
+@pytest.mark.parametrize("target, built", [("bfp32", "bfp32"), ("q31", "q31@30")])
+def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, tmp_path, target, built):
+    """The task is charged what the certified C costs on the ARM7: one reasoning cycle with no evidence,
+    traced under qemu-arm (the oracle), within 1 % (EDGE_CYCLES must be re-measured when the C changes)."""
+    from iswhm_dsl.commands.tables import health_of
+    from iswhm_dsl.runtime import arm_report, c_render
+    from iswhm_dsl.runtime.fixedpoint import clamps_of
+    from iswhm_dsl.runtime.tables import build_tables
+    from iswhm_dsl.runtime.targets import get_target
+
+    missing = arm_report.missing_tools()
+    if missing:
+        pytest.skip(f"needs {', '.join(missing)} (Debian: gcc-arm-none-eabi qemu-user)")
     model, circuit = rover
-    n_add = int(np.sum(np.asarray(circuit.op) == int(Op.ADD)))
-    n_mul = int(np.sum(np.asarray(circuit.op) == int(Op.MUL)))
-    cost = CostModel()
-    for target, priced in (("q31", "q31"), ("q15", "q15"), ("float32", "float32"), ("bfp32", "float32")):
-        task = IswhmTask(model, circuit, target=target, floor_raw=0)
-        assert task.cycles(cost) == cost.circuit_pass(n_add, n_mul, priced)
-    # the paper: a float pass over its circuit takes about 15 ms at 48 MHz; ours is smaller
-    assert 0.5 < cost.us(IswhmTask(model, circuit, target="float32", floor_raw=0).cycles(cost)) / 1000 < 15
+    task = IswhmTask(model, circuit, target=target, floor_raw=0)
+    assert task.eval.t.name == built
+    t = build_tables(circuit, get_target(built), "rover", clamps_of(model), health_of(model))
+    src = tmp_path / "src"
+    src.mkdir()
+    for name, text in c_render.render_all(t, {"model": "rover", "target": built}).items():
+        (src / name).write_text(text)
+    elf = arm_report.build_harness(src, "rover", t.n_vars, [-1] * t.n_vars, False, tmp_path)
+    measured = arm_report.trace_cycles(elf, tmp_path).cycles
+    assert task.cycles(CostModel()) == pytest.approx(measured, rel=0.01)
 
 
 def test_evidence_and_posteriors_inside_the_running_world(rover):

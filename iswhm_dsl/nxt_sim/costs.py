@@ -32,6 +32,12 @@ OP_CYCLES = {
     "q15": {"add": 2, "mul": 4, "load": 3, "overhead": 4},
 }
 
+# Cycles of one reasoning cycle of the generated C (observe, evaluate, differentiate, posteriors) per
+# circuit edge, in the worst case (no evidence: nothing is zero, nothing skipped). Measured on the
+# rover (2,262 edges) with bench/tables_targets.py: ARM mode, -Os, qemu-arm trace priced per ARM7TDMI
+# instruction class (docs/tables.md, "Rover figures"). Re-measure when the evaluator changes.
+EDGE_CYCLES = {"q15": 113_134 / 2262, "q31": 119_415 / 2262, "bfp32": 187_280 / 2262, "float32": 352_971 / 2262}
+
 
 @dataclass(frozen=True)
 class CostModel:
@@ -44,6 +50,14 @@ class CostModel:
 
     def us(self, cycles: int) -> float:
         return cycles * 1_000_000 / self.clock_hz
+
+    def reasoning(self, n_edges: int, target: str = "bfp32") -> int:
+        """Worst-case cycles of one reasoning cycle of the generated C for a circuit of ``n_edges`` edges
+        (:data:`EDGE_CYCLES`, measured; the rover's figure exactly for the rover)."""
+        if target not in EDGE_CYCLES:
+            raise SpecError.at("E613", f"unknown arithmetic target {target!r}",
+                               hint=f"one of {', '.join(EDGE_CYCLES)}")
+        return math.ceil(n_edges * EDGE_CYCLES[target])
 
     def circuit_pass(self, n_add: int, n_mul: int, target: str = "float32", passes: int = 2) -> int:
         """Cycles to evaluate (and differentiate: ``passes`` = 2) a circuit with these op counts."""

@@ -5,9 +5,9 @@ since the previous run and this period's software signals into the spec's prepro
 (:mod:`iswhm_dsl.runtime.preprocess`, integer arithmetic = the generated C); ``iswhm_set_evidence``
 observes each mapped SENSOR/CMD variable; ``iswhm_reason`` evaluates and differentiates the
 compiled circuit in the target's bit-exact fixed-point emulation (:mod:`iswhm_dsl.runtime.fixedpoint`,
-default q31) and flags P(e) below the certified floor; ``iswhm_results`` returns P(health ok) per
-HEALTH node, which the software load publishes under ResRoverState. The task's cycle cost comes
-from the circuit's operation count (:meth:`CostModel.circuit_pass`).
+default bfp32) and flags P(e) below the certified floor; ``iswhm_results`` returns P(health ok) per
+HEALTH node, which the software load publishes under ResRoverState. The task's cycle cost is the
+generated C's measured worst case per circuit edge (:meth:`CostModel.reasoning`).
 
 Signals (integers in the units the NXT delivers): ``motor_deg.L/R``, ``axle_deg.L/R`` (cumulative
 degrees), ``sonar_cm`` (0-255, 255 = no echo), ``touch`` (0/1), ``acc.0/1/2`` (raw counts,
@@ -36,7 +36,6 @@ SAMPLE_SIGNALS = ("motor_deg.L", "motor_deg.R", "axle_deg.L", "axle_deg.R", "son
 PERIOD_SIGNALS = ("cmd.fwd", "cmd.backwd", "cmd.log", "sw.deadline_misses", "sw.overruns",
                   "sw.stack_overflows", "sw.resource_errors", "sw.fs", "sw.fs_failures", "sw.queue_fill",
                   "sw.queue_drops", "sw.msg_age_ms", "sw.ctrl_toggles")
-COST_TARGET = {"q31": "q31", "q15": "q15", "float32": "float32", "bfp32": "float32"}
 
 
 def sample_signals(reading) -> dict[str, int]:
@@ -153,6 +152,7 @@ class IswhmTask:
         ops = np.asarray(circuit.op)
         self.n_add = int(np.sum(ops == int(Op.ADD)))
         self.n_mul = int(np.sum(ops == int(Op.MUL)))
+        self.n_edges = int(len(circuit.children))
         self.records: list[RunRecord] = []
         self._last_t = -1  # time of the newest reading already pushed
         self._fs_failures = 0  # the file store's failure counter at the previous run
@@ -163,7 +163,7 @@ class IswhmTask:
         return self.eval.engine
 
     def cycles(self, cost) -> int:
-        return cost.circuit_pass(self.n_add, self.n_mul, COST_TARGET.get(self.target, "float32"))
+        return cost.reasoning(self.n_edges, self.target.partition("@")[0])
 
     def _push(self, name: str, value: int) -> None:
         if name in self._sig:
