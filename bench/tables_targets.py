@@ -10,9 +10,7 @@ Usage: python bench/tables_targets.py [--samples K] [SPEC]      (default: 8 samp
 from __future__ import annotations
 
 import argparse
-import tempfile
 from fractions import Fraction
-from pathlib import Path
 
 from iswhm_dsl.bundled import ROVER_SPEC
 from iswhm_dsl.commands.tables import build_artifacts, resolve_target, telemetry_bits_of
@@ -34,25 +32,14 @@ def measure(spec: str, name: str, eps: Fraction, samples: int) -> dict:
            "floor": float(tb.floor) if t.target.kind == "fixed" else None, "passed": art.passed}
     evidences = {f"sample {k}": arm_report.observe_all_evidence(model, k) for k in range(samples)}
     evidences["none"] = [-1] * t.n_vars
-    with tempfile.TemporaryDirectory(prefix="iswhm-bench-") as tmp:
-        work, src = Path(tmp), Path(tmp) / "src"
-        src.mkdir()
-        for fname, text in art.files.items():
-            if fname.endswith((".c", ".h")):
-                (src / fname).write_text(text)
-        sizes = arm_report.build_sizes(src, t.model, False, work)
-        row["ram"] = sizes[".data"] + sizes[".bss"]
-        row["flash"] = sizes[".text"] + sizes[".rodata"] + sizes[".data"]
-        cycles = {}
-        for label, ev in evidences.items():
-            elf = arm_report.build_harness(src, t.model, t.n_vars, ev, False, work)
-            cycles[label] = arm_report.trace_cycles(elf, work)
-    observed = [c.cycles for k, c in cycles.items() if k != "none"]
+    arm = arm_report.report(art.files, t.model, t.n_vars, evidences, modes=("arm",))["modes"]["arm"]
+    row["ram"], row["flash"] = arm["ram"], arm["flash"]
+    cycles = arm["cycles"]
+    observed = [c["cycles"] for k, c in cycles.items() if k != "none"]
     row["observed_median"] = sorted(observed)[len(observed) // 2]
     row["observed_max"] = max(observed)
-    row["none"] = cycles["none"].cycles
-    worst = max(cycles.values(), key=lambda c: c.cycles)
-    row["phases_worst"] = worst.by_phase
+    row["none"] = cycles["none"]["cycles"]
+    row["phases_worst"] = max(cycles.values(), key=lambda c: c["cycles"])["by_phase"]
     return row
 
 

@@ -62,7 +62,7 @@ def run_world(task, ms=3000, faults=()):
 
 
 @pytest.mark.parametrize("target, built", [("bfp32", "bfp32"), ("q31", "q31@30")])
-def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, tmp_path, target, built):
+def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built):
     """The task is charged what the certified C costs on the ARM7: one reasoning cycle with no evidence,
     traced under qemu-arm (the oracle), within 1 % (EDGE_CYCLES must be re-measured when the C changes)."""
     from iswhm_dsl.commands.tables import health_of
@@ -78,12 +78,9 @@ def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, tmp_path, tar
     task = IswhmTask(model, circuit, target=target, floor_raw=0)
     assert task.eval.t.name == built
     t = build_tables(circuit, get_target(built), "rover", clamps_of(model), health_of(model))
-    src = tmp_path / "src"
-    src.mkdir()
-    for name, text in c_render.render_all(t, {"model": "rover", "target": built}).items():
-        (src / name).write_text(text)
-    elf = arm_report.build_harness(src, "rover", t.n_vars, [-1] * t.n_vars, False, tmp_path)
-    measured = arm_report.trace_cycles(elf, tmp_path).cycles
+    files = c_render.render_all(t, {"model": "rover", "target": built})
+    rep = arm_report.report(files, "rover", t.n_vars, {"none": [-1] * t.n_vars}, modes=("arm",))
+    measured = rep["modes"]["arm"]["cycles"]["none"]["cycles"]
     assert task.cycles(CostModel()) == pytest.approx(measured, rel=0.01)
 
 

@@ -83,7 +83,7 @@ def expect_number(node: DNode, what: str) -> Fraction:
     return expect_fraction(node, what)
 
 
-def telemetry_bits_of(doc: DMap) -> int | None:
+def declared_telemetry_bits(doc: DMap) -> int | None:
     """The spec's ``telemetry_bits`` (an integer in 1..16), or None when it declares none."""
     if "telemetry_bits" not in doc:
         return None
@@ -763,7 +763,7 @@ class Elaborator:
         description = ""
         if "description" in doc:
             description = expect_str(doc.items["description"], "description")
-        telemetry_bits = telemetry_bits_of(doc)
+        telemetry_bits = declared_telemetry_bits(doc)
         return Model(tuple(variables), name, self.path, tuple(self.warnings), description, telemetry_bits).check()
 
 

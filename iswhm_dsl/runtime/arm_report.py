@@ -304,8 +304,10 @@ def _run(cmd: list[str]) -> None:
 
 
 # ---- the report ----------------------------------------------------------------------------------
-def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, list[int]]) -> dict:
-    """Sizes (ARM and Thumb) and the cycle estimate for each named evidence set, as a dict."""
+def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, list[int]],
+           modes: tuple[str, ...] = ("arm", "thumb")) -> dict:
+    """Sizes and the cycle estimate for each named evidence set, per instruction set in ``modes``
+    ("arm", "thumb"), as a dict."""
     missing = missing_tools(need_qemu=False)
     if missing:
         return {"available": False, "reason": f"not installed: {', '.join(missing)} (Debian: gcc-arm-none-eabi)"}
@@ -320,7 +322,8 @@ def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, 
         qemu = shutil.which(QEMU) is not None
         if not qemu:
             out["cycles_reason"] = f"{QEMU} not installed (Debian: qemu-user)"
-        for mode, thumb in (("arm", False), ("thumb", True)):
+        for mode in modes:
+            thumb = mode == "thumb"
             entry: dict = {"sizes": build_sizes(src, model, thumb, work)}
             s = entry["sizes"]
             entry["flash"] = s[".text"] + s[".rodata"] + s[".data"]

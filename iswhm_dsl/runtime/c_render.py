@@ -377,11 +377,23 @@ def _indent(text: str, n: int) -> str:
     return "\n".join(pad + line if line else line for line in text.split("\n"))
 
 
-def _fold(fn: str, k: int) -> str:
-    acc = "W.v[cp[0]]"
-    for j in range(1, k):
+def _fold(fn: str, k: int, first: int = 0) -> str:
+    acc = f"W.v[cp[{first}]]"
+    for j in range(first + 1, k):
         acc = f"{fn}({acc}, W.v[cp[{j}]])"
     return acc
+
+
+def _run_cases(fn: str, stop: str, first: int = 0, guard: str = "") -> str:
+    """One kernel's branches over the fan-in: straight-line folds of cp[first..k-1] for the unrolled
+    fan-ins, then the generic loop (``stop``: its extra loop condition); ``guard`` prefixes the fold."""
+    cases = [f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
+             f"        *vo++ = {guard}{_fold(fn, k, first)};\n    }}\n}}" for k in UNROLLED]
+    cases.append("{\n    for (; n != 0u; --n, cp += k) {\n"
+                 f"        acc = {guard}W.v[cp[{first}]];\n"
+                 f"        for (j = {first + 1}u; j < k{stop}; ++j) {{\n            acc = {fn}(acc, W.v[cp[j]]);\n        }}\n"
+                 "        *vo++ = acc;\n    }\n}")
+    return " else ".join(cases)
 
 
 def _upward_kernels(indent: int) -> str:
@@ -390,35 +402,12 @@ def _upward_kernels(indent: int) -> str:
     The select kernel (a MUL with an indicator child, read first) is ZERO when the indicator is and
     otherwise the fold of the other children: the indicator is ONE or ZERO and mul(ONE, x) = x exactly,
     so this is the node's left fold bit for bit, one multiplication fewer."""
-    parts = []
-    for op, fn in UPWARD.items():
-        cases = []
-        for k in UNROLLED:
-            cases.append(f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
-                         f"        *vo++ = {_fold(fn, k)};\n    }}\n}}")
-        stop = " && !ISWHM_IS_ZERO(acc)" if op == Op.MUL else ""
-        cases.append("{\n    for (; n != 0u; --n, cp += k) {\n        acc = W.v[cp[0]];\n"
-                     f"        for (j = 1u; j < k{stop}; ++j) {{\n            acc = {fn}(acc, W.v[cp[j]]);\n        }}\n"
-                     "        *vo++ = acc;\n    }\n}")
-        body = " else ".join(cases)
-        parts.append(f"if (op == {int(op)}u) {{ /* {op.name} */\n{_indent(body, 4)}\n}}")
-    parts.append(f"if (op == {UP_MUL_SELECT}u) {{ /* MUL with an indicator child (cp[0]) */\n{_indent(_select_kernels(), 4)}\n}}")
+    zero_stop = " && !ISWHM_IS_ZERO(acc)"
+    parts = [f"if (op == {int(op)}u) {{ /* {op.name} */\n"
+             f"{_indent(_run_cases(fn, zero_stop if op == Op.MUL else ''), 4)}\n}}" for op, fn in UPWARD.items()]
+    select = _run_cases(UPWARD[Op.MUL], zero_stop, first=1, guard="ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : ")
+    parts.append(f"if (op == {UP_MUL_SELECT}u) {{ /* MUL with an indicator child (cp[0]) */\n{_indent(select, 4)}\n}}")
     return _indent(" else ".join(parts), indent)
-
-
-def _select_kernels() -> str:
-    """The select kernel for the unrolled fan-ins and the generic one: cp[0] is the indicator."""
-    cases = []
-    for k in UNROLLED:
-        rest = "W.v[cp[1]]"
-        for j in range(2, k):
-            rest = f"iswhm_mul({rest}, W.v[cp[{j}]])"
-        cases.append(f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
-                     f"        *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : {rest};\n    }}\n}}")
-    cases.append("{\n    for (; n != 0u; --n, cp += k) {\n        acc = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : W.v[cp[1]];\n"
-                 "        for (j = 2u; j < k && !ISWHM_IS_ZERO(acc); ++j) {\n            acc = iswhm_mul(acc, W.v[cp[j]]);\n"
-                 "        }\n        *vo++ = acc;\n    }\n}")
-    return " else ".join(cases)
 
 
 # The downward pass walks runs of the pruned schedule (Tables.down_schedule, root first) with one kernel
