@@ -246,6 +246,17 @@ def test_a_flipped_bit_in_a_derived_array_is_refused_with_its_row(rover, array):
         c_render.parse_tables_c(bad, t.var_names, t.var_states)
 
 
+@pytest.mark.parametrize("target,array", [("q31@30", "lk_val"), ("q15@14", "lk_val"), ("q31@30", "lk_none")])
+def test_a_flipped_bit_in_a_lookup_word_is_refused_with_its_row(rover, target, array):
+    """The observe-time lookup words are derived from the parameters: one changed bit is refused."""
+    t = make(rover, target)
+    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    row = len(getattr(t, array)) // 2
+    bad = _flip_row(text, f"{t.model}_{array}", row, 3)
+    with pytest.raises(c_render.ParseError, match=rf"{t.model}_{array} row {row}:"):
+        c_render.parse_tables_c(bad, t.var_names, t.var_states)
+
+
 def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path):
     """-DISWHM_CIRCUIT_TABLES compiles the canonical circuit's rows (warning-free) and they are the
     tables' own; without it the object holds only the schedules (less .rodata)."""

@@ -20,7 +20,7 @@ from iswhm_dsl.compile.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.runtime import c_render, telemetry
 from iswhm_dsl.runtime.fixedpoint import Plan, clamps_of, downward_raw, run_batch, upward_raw
-from iswhm_dsl.runtime.tables import DN_GUARD, UP_MUL_SELECT, build_tables, leaves_first
+from iswhm_dsl.runtime.tables import DN_GUARD, UP_MUL_SELECT, build_tables, circuit_of, leaves_first, same_word
 from iswhm_dsl.runtime.targets import get_target
 from iswhm_dsl.runtime.work_buffer import ZERO_SLOT, d_layout, v_layout
 
@@ -36,10 +36,32 @@ def tables(name: str, target: str = "bfp32", derivatives: str = "health"):
     return build_tables(circuit, get_target(target), name, clamps_of(model), health_of(model), 0, derivatives)
 
 
+def variables_below(t) -> list[set[int]]:
+    """Oracle from op/ofs/child/arg alone: the variables whose indicators lie below each node."""
+    slot_var = [v for v in range(t.n_vars) for _ in range(t.var_slot[v], t.var_slot[v + 1])]
+    below: list[set[int]] = []
+    for i, o in enumerate(t.op):
+        if o == Op.INDICATOR:
+            below.append({slot_var[t.arg[i]]})
+        else:
+            below.append(set().union(*(below[c] for c in t.child[t.ofs[i]:t.ofs[i + 1]])))
+    return below
+
+
 def replay_upward(t) -> dict[int, int]:
-    """v slot -> node after the upward pass, checking every read of the upward schedule."""
+    """v slot -> node after the upward pass, checking every read of the upward schedule. The lookups are
+    written by observe first: each is an inner node with exactly one variable below it, listed under that
+    variable; the upward pass computes every other inner node, and no node with one variable below."""
     L = len(t.param) + t.n_slots
     content = {s: s for s in range(L)}                     # leaves sit in their own rows
+    below = variables_below(t)
+    for v in range(t.n_vars):
+        for k in range(t.lk_ofs[v], t.lk_ofs[v + 1]):
+            node = t.lookups()[k]
+            assert t.op[node] >= Op.ADD and below[node] == {v}, f"lookup {k} is node {node} ({below[node]})"
+            assert t.lk_slot[k] not in content
+            content[t.lk_slot[k]] = node
+    assert set(t.up_order) == {i for i in range(t.n_nodes) if t.op[i] >= Op.ADD and len(below[i]) != 1}
     outs = [first + j for first, n in zip(t.up_run_out, t.up_run_n) for j in range(n)]
     e = 0
     for step, (node, out) in enumerate(zip(t.up_order, outs)):
@@ -135,6 +157,30 @@ def test_replayed_schedules_never_overwrite_a_live_value(name, target, derivativ
     v_content = replay_upward(t)
     assert v_content[t.root_v] == t.root
     replay_downward(t, v_content)
+
+
+@pytest.mark.parametrize("name,target", [("rover", "bfp32"), ("rover", "q15@14"), ("alarm", "float32")])
+def test_lookup_rows_are_the_emulated_upward_values(name, target):
+    """Every lookup word is what the emulation's upward pass (fixedpoint.upward_raw, the contract) stores in
+    that node when only its variable is observed in that state, or nothing is observed (the last row)."""
+    t = tables(name, target)
+    tg = t.target
+    plan = Plan(circuit_of(t), tg)
+    assert len(t.lookups()) == t.lk_ofs[-1] > 0
+    for v in range(t.n_vars):
+        a, b = t.var_slot[v], t.var_slot[v + 1]
+        m = t.lk_ofs[v + 1] - t.lk_ofs[v]
+        assert t.lk_vofs[v + 1] - t.lk_vofs[v] == (b - a) * m
+        for row in range(b - a + 1):                         # each state, then unobserved
+            lam = [tg.one] * t.n_nodes
+            for s in range(a, b):
+                if row < b - a and s - a != row:
+                    lam[t.slot_node[s]] = tg.zero
+            want = upward_raw(plan, tg, lam)
+            for j in range(m):
+                k = t.lk_ofs[v] + j
+                got = t.lk_val[t.lk_vofs[v] + row * m + j] if row < b - a else t.lk_none[k]
+                assert same_word(got, want[t.lookups()[k]]), (v, row, j)
 
 
 def test_layouts_are_tight_on_the_rover():

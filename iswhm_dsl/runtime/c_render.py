@@ -21,9 +21,8 @@ from dataclasses import dataclass
 
 from iswhm_dsl import __version__
 from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DN_GUARD, DOWN_ARRAYS, INIT_ARRAYS, UP_ARRAYS,
-                                     UP_MUL_SELECT, Tables,
-                                     ctype_for)
+from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DN_GUARD, DOWN_ARRAYS, INIT_ARRAYS, LOOKUP_ARRAYS,
+                                     LOOKUP_WORDS, UP_ARRAYS, UP_MUL_SELECT, Tables, ctype_for, same_word)
 
 FORMAT = "iswhm-tables/1"
 
@@ -428,22 +427,21 @@ def _term(mask: int, value: str) -> str:
     return f"if ((mk & {mask}u) != 0u) {{\n    e = *ep++;\n    t = {value};\n    ISWHM_PUT(e, t);\n}}"
 
 
-_MUL3 = ("/* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */\n"
+# A zero child needs no special path: other_j is formed by the contract's own folds whatever the values, a
+# zero factor makes it ZERO exactly (mul(x, 0) = mul(0, x) = 0 in every target) and a ZERO term leaves its
+# d slot as it was (add(d, 0) = d; a first term stores ZERO into a slot that holds ZERO).
+_MUL3 = ("/* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 */\n"
          "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\n"
-         "if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {\n"
-         "    iswhm_mul_down(vp, ep, 3u, di, mk);\n} else {\n"
-         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, x2))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, x2))")
-                   + "\n" + _term(4, "iswhm_mul(di, iswhm_mul(x0, x1))"), 4) + "\n}")
+         + _term(1, "iswhm_mul(di, iswhm_mul(x1, x2))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, x2))")
+         + "\n" + _term(4, "iswhm_mul(di, iswhm_mul(x0, x1))"))
 _MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3\n"
          "   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */\n"
          "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\nx3 = W.v[vp[3]];\n"
-         "if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {\n"
-         "    iswhm_mul_down(vp, ep, 4u, di, mk);\n} else {\n"
-         "    if ((mk & 3u) != 0u) {\n        q = iswhm_mul(x2, x3);\n"
-         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, q))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, q))"), 8)
-         + "\n    }\n    if ((mk & 12u) != 0u) {\n        p = iswhm_mul(x0, x1);\n"
-         + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, x3))") + "\n" + _term(8, "iswhm_mul(di, iswhm_mul(p, x2))"), 8)
-         + "\n    }\n}")
+         "if ((mk & 3u) != 0u) {\n    q = iswhm_mul(x2, x3);\n"
+         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, q))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, q))"), 4)
+         + "\n}\nif ((mk & 12u) != 0u) {\n    p = iswhm_mul(x0, x1);\n"
+         + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, x3))") + "\n" + _term(8, "iswhm_mul(di, iswhm_mul(p, x2))"), 4)
+         + "\n}")
 
 _MULJ = ("/* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero\n"
          "   child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */\n"
@@ -558,6 +556,14 @@ def _observe_clamps(t: Tables) -> str:
             f"        (void)iswhm_observe({m}_clamped[k], (uint32_t){m}_clamp[{m}_clamped[k]]);\n    }}\n")
 
 
+def _lookups_none(t: Tables) -> str:
+    """iswhm_unobserve_all's copy of every lookup's unobserved word (none: no loop, whose test would be 0 < 0)."""
+    if not t.lk_slot:
+        return ""
+    return (f"    for (k = 0u; k < {len(t.lk_slot)}u; ++k) {{   /* every lookup unobserved */\n"
+            f"        W.v[{t.model}_lk_slot[k]] = {t.model}_lk_none[k];\n    }}\n")
+
+
 def _put_macro(t: Tables) -> str:
     """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (d slot << 1 | first). The slot
     is ZERO until its first term, so adding is always exact; where add is a call (bfp32, float32) the
@@ -621,6 +627,14 @@ def render_tables_c(t: Tables, meta: dict) -> str:
     for name in UP_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
+    out.append(f"/* observe-time lookups: {len(t.lk_slot)} nodes whose value depends on one variable's evidence, "
+               f"{len(t.lk_val)} words by (variable, observed state) and {len(t.lk_none)} unobserved */\n")
+    for name in LOOKUP_ARRAYS:
+        vals = getattr(t, name)
+        out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
+    for name in LOOKUP_WORDS:
+        out.append(_array("iswhm_word_t", f"{m}_{name}", [ct.literal(x) for x in getattr(t, name)],
+                          6 if t.target.kind != "fixed" else 10))
     out.append(f"const uint32_t {m}_floor_raw = {int(t.floor_raw)}u;\n")
     return "\n".join(out)
 
@@ -647,9 +661,11 @@ def render_tables_h(t: Tables, meta: dict) -> str:
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines.append("#endif")
     lines.append(f"extern const iswhm_word_t {m}_param[{max(len(t.param), 1)}];")
-    for name in ("var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS:
+    for name in ("var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS + LOOKUP_ARRAYS:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
+    for name in LOOKUP_WORDS:
+        lines.append(f"extern const iswhm_word_t {m}_{name}[{max(len(getattr(t, name)), 1)}];")
     lines += [f"extern const uint32_t {m}_floor_raw;", "", f"#endif /* {M}_TABLES_H */", ""]
     return "\n".join(lines)
 
@@ -722,12 +738,33 @@ static struct {{
 
 /* ---- target {t.target.name}: posterior division (after the work buffer: it reads the per-cycle state) ---- */
 {ct.div_ops()}
+/* The nodes whose value is a function of one variable's evidence alone (Tables.lookups) are not computed
+   by the upward pass: their words, tabulated in the target's arithmetic per observed state of the variable
+   (lk_val) and for "unobserved" (lk_none), are copied into v[] when the variable's evidence changes. */
+static void iswhm_lookup(uint32_t var, uint32_t state)
+{{
+    uint32_t k = (uint32_t){m}_lk_ofs[var];
+    const uint32_t e = (uint32_t){m}_lk_ofs[var + 1u];
+    const iswhm_word_t *src = &{m}_lk_val[(uint32_t){m}_lk_vofs[var] + state * (e - k)];
+    for (; k < e; ++k) {{
+        W.v[{m}_lk_slot[k]] = *src++;
+    }}
+}}
+
+static void iswhm_lookup_none(uint32_t var)
+{{
+    uint32_t k;
+    for (k = (uint32_t){m}_lk_ofs[var]; k < (uint32_t){m}_lk_ofs[var + 1u]; ++k) {{
+        W.v[{m}_lk_slot[k]] = {m}_lk_none[k];
+    }}
+}}
+
 void iswhm_unobserve_all(void)
 {{
     uint32_t k;
 {_fill4("W.v", "ISWHM_P", "ISWHM_L", t.n_slots, "ISWHM_ONE", "every indicator ONE")}
 {_fill4("W.observed", "0u", M + "_N_VARS", t.n_vars, "-1", "nothing observed")}
-{_observe_clamps(t)}    W.have_v = 0u;
+{_lookups_none(t)}{_observe_clamps(t)}    W.have_v = 0u;
     W.have_d = 0u;
 }}
 
@@ -751,6 +788,7 @@ int iswhm_observe(uint32_t var, uint32_t state)
     for (s = a; s < b; ++s) {{
         W.v[ISWHM_P + s] = s - a == state ? ISWHM_ONE : ISWHM_ZERO;
     }}
+    iswhm_lookup(var, state);
     W.observed[var] = ({obs_type})state;
     W.have_v = 0u;
     W.have_d = 0u;
@@ -766,6 +804,7 @@ int iswhm_unobserve(uint32_t var)
     for (s = {m}_var_slot[var]; s < {m}_var_slot[var + 1u]; ++s) {{
         W.v[ISWHM_P + s] = ISWHM_ONE;
     }}
+    iswhm_lookup_none(var);
     W.observed[var] = -1;
     W.have_v = 0u;
     W.have_d = 0u;
@@ -1018,8 +1057,8 @@ def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
             raise ParseError(f"array {name} does not carry the model prefix {model}_")
         key = name[len(model) + 1:]
         line = text.count("\n", 0, match.start()) + 1
-        if key == "param":
-            values = _parse_params(body, target, name, line)
+        if key in ("param",) + LOOKUP_WORDS:
+            values = [] if body.strip() == "0" else _parse_params(body, target, name, line)   # { 0 }: empty
         else:
             values = []
             for k, tok in enumerate(x.strip() for x in body.split(",")):
@@ -1031,7 +1070,7 @@ def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
             raise ParseError(f"{name} (line {line}): {len(values)} values for a declared length of {length}")
         arrays[key] = values
     missing = [k for k in ("op", "ofs", "child", "arg", "param", "slot_node", "var_slot", "clamp", "health")
-               if k not in arrays]
+               + LOOKUP_WORDS if k not in arrays]
     if missing:
         raise ParseError(f"missing table(s): {', '.join(model + '_' + k for k in missing)}")
     floor = _SCALAR.search(text)
@@ -1056,6 +1095,13 @@ def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
                 if k >= len(want) or k >= len(got) or want[k] != got[k]:
                     raise ParseError(f"{model}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
                                      f"schedule the tables give ({want[k] if k < len(want) else '(none)'})")
+        for key in LOOKUP_WORDS:
+            want, got = getattr(t, key), arrays[key]
+            k = next((k for k in range(max(len(want), len(got)))
+                      if k >= len(want) or k >= len(got) or not same_word(want[k], got[k])), None)
+            if k is not None:
+                raise ParseError(f"{model}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
+                                 f"word the tables give ({want[k] if k < len(want) else '(none)'})")
     return t
 
 

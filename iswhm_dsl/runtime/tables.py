@@ -25,6 +25,13 @@ clamped    clamped vars   the variables with a clamp (clamp >= 0), in order
 up_child   edges          upward order (:attr:`Tables.up_order`): the v slots of each node's children
 up_run_*   runs           per run of one (op, fan-in) storing into consecutive v slots: op, fan-in,
                           node count, first v slot
+lk_ofs     vars + 1       the lookups (:meth:`Tables.lookups`: inner nodes whose value is a function of one
+                          variable's evidence) of variable v are entries lk_ofs[v] .. lk_ofs[v+1]-1
+lk_slot    lookups        each lookup's v slot
+lk_vofs    vars + 1       where variable v's values start in lk_val
+lk_val     words          per variable, one row per state, each the words of its lookups in order when
+                          it is observed in that state: iswhm_observe copies one row
+lk_none    lookups        each lookup's word when its variable is unobserved (every indicator ONE)
 dn_self    scheduled      the downward schedule (:attr:`Tables.down`, root first): each node's d slot
 dn_run_*   runs           per run of one code: the code (ADD, or MUL of one child: number of terms, | 1 << 6
                           when guarded; MUL: fan-in (bits 0-5), 1 << 7, bit 8 + j set when child j receives
@@ -69,8 +76,10 @@ CANONICAL_ARRAYS = ("op", "ofs", "child", "arg", "slot_node", "var_slot", "clamp
 DOWN_ARRAYS = ("dn_self", "dn_run_code", "dn_run_n", "dn_vc", "dn_dc", "post_d")
 CIRCUIT_ONLY = ("op", "ofs", "child", "arg", "slot_node")   # canonical rows the evaluator never reads (not in flash)
 UP_ARRAYS = ("up_child", "up_run_op", "up_run_k", "up_run_n", "up_run_out")
+LOOKUP_ARRAYS = ("lk_ofs", "lk_vofs", "lk_slot")          # integer rows of the observe-time lookups
+LOOKUP_WORDS = ("lk_val", "lk_none")                      # and their target words
 INIT_ARRAYS = ("clamped",)
-DERIVED_ARRAYS = INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS     # derived from the tables (checked on parse)
+DERIVED_ARRAYS = INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS + LOOKUP_ARRAYS   # derived from the tables (checked on parse)
 INT_ARRAYS = CANONICAL_ARRAYS + DERIVED_ARRAYS
 MAX_MASK_FANIN = 24                 # dn_run_code is one 32-bit word per run (mask in bits 8-31)
 
@@ -247,18 +256,21 @@ class Tables:
         return tuple(i for g in self.up_groups() for i in g)
 
     def up_groups(self) -> list[list[int]]:
-        """The inner nodes sorted by (level, op, fan-in, temporary, index), level = 1 + the children's
-        largest (leaves 0), so every child comes before its parent and nodes of one kernel form long
-        runs; cut where the key changes (each group stores into consecutive v slots). Each node's value
-        is its own left fold, so any topological order gives the same values bit for bit."""
+        """The inner nodes the upward pass computes (all but the :meth:`local_var` ones, which are looked
+        up when their variable is observed) sorted by (level, op, fan-in, temporary, index), level = 1 +
+        the children's largest (leaves and local nodes 0), so every child comes before its parent and
+        nodes of one kernel form long runs; cut where the key changes (each group stores into consecutive
+        v slots). Each node's value is its own left fold, so any topological order gives the same values
+        bit for bit."""
         def make():
+            local = self.local_var()
             level = [0] * self.n_nodes
             for i, o in enumerate(self.op):
-                if o >= _ADD:
+                if o >= _ADD and local[i] < 0:
                     level[i] = 1 + max(level[c] for c in self.kids(i))
             keep = self.v_persistent()
             key = {i: (level[i], self.up_kernel(i), len(self.kids(i)), i not in keep)
-                   for i in range(self.n_nodes) if self.op[i] >= _ADD}
+                   for i in range(self.n_nodes) if self.op[i] >= _ADD and local[i] < 0}
             groups: list[list[int]] = []
             for i in sorted(key, key=lambda i: (key[i], i)):
                 if groups and key[groups[-1][-1]] == key[i]:
@@ -283,6 +295,93 @@ class Tables:
         j = next(j for j, c in enumerate(kids) if self.op[c] == _IND)
         return (kids[j],) + kids[:j] + kids[j + 1:]
 
+    def local_var(self) -> tuple[int, ...]:
+        """Per node: for an inner node whose subcircuit holds the indicators of one variable only, that
+        variable, else -1. Such a node's value is a function of that variable's evidence alone (its
+        indicators are all ONE, or ONE at the observed state and ZERO elsewhere), so it is tabulated per
+        state (:meth:`lookup_schedule`) instead of computed by the upward pass. The rover: 211 of 749
+        inner nodes, 266 of 1,513 upward operations."""
+        def make():
+            slot_var = [v for v in range(self.n_vars) for _ in range(self.var_slot[v], self.var_slot[v + 1])]
+            mask = [0] * self.n_nodes
+            out = [-1] * self.n_nodes
+            for i, o in enumerate(self.op):
+                if o == _IND:
+                    mask[i] = 1 << slot_var[self.arg[i]]
+                elif o >= _ADD:
+                    m = 0
+                    for c in self.kids(i):
+                        m |= mask[c]
+                    mask[i] = m
+                    if m and m & (m - 1) == 0:
+                        out[i] = m.bit_length() - 1
+            return tuple(out)
+        return self._cached("_local_var", make)
+
+    def lookups(self) -> tuple[int, ...]:
+        """The :meth:`local_var` nodes that need a v word, by variable then node: those read by a node the
+        upward pass computes, by the downward pass (:meth:`v_persistent`), or the root. The others are
+        never read (their value is folded into a lookup above them)."""
+        def make():
+            local = self.local_var()
+            read = set(self.v_persistent())
+            for i in range(self.n_nodes):
+                if self.op[i] >= _ADD and local[i] < 0:
+                    read.update(self.kids(i))
+            return tuple(sorted((i for i in read if local[i] >= 0), key=lambda i: (local[i], i)))
+        return self._cached("_lookups", make)
+
+    def lookup_values(self, var: int, row: int) -> list:
+        """The words of ``var``'s lookups when it is observed in state ``row`` (row = its state count:
+        unobserved, every indicator ONE): each node's own left fold in the target's arithmetic, over
+        parameters, ``var``'s indicators and the nodes below, exactly what the upward pass would store."""
+        t = self.target
+        local = self.local_var()
+        a, b = self.var_slot[var], self.var_slot[var + 1]
+        val: dict[int, object] = {}
+
+        def value(c: int):
+            o = self.op[c]
+            if o == _PARAM:
+                return self.param[self.arg[c]]
+            if o == _IND:
+                return t.one if row == b - a or self.arg[c] - a == row else t.zero
+            if c not in val:                       # an inner node with no indicator below (a constant)
+                val[c] = fold(c)
+            return val[c]
+
+        def fold(i: int):
+            kids = self.kids(i)
+            f = t.add if self.op[i] == _ADD else t.mul
+            acc = value(kids[0])
+            for c in kids[1:]:
+                acc = f(acc, value(c))
+            return acc
+
+        for i in range(self.n_nodes):             # stored order: children first
+            if local[i] == var:
+                val[i] = fold(i)
+        return [val[i] for i in self.lookups() if local[i] == var]
+
+    def lookup_schedule(self) -> dict[str, tuple]:
+        """``lk_ofs``, ``lk_slot``, ``lk_vofs`` and ``lk_val`` (see the module docstring)."""
+        def make():
+            local, vs = self.local_var(), self.v_layout().slot
+            lk = self.lookups()
+            ofs, vofs, vals, none = [0], [0], [], []
+            for v in range(self.n_vars):
+                m = sum(1 for i in lk if local[i] == v)
+                ofs.append(ofs[-1] + m)
+                card = self.var_slot[v + 1] - self.var_slot[v]
+                if m:
+                    for row in range(card):
+                        vals.extend(self.lookup_values(v, row))
+                    none.extend(self.lookup_values(v, card))
+                vofs.append(len(vals))
+            return {"lk_ofs": tuple(ofs), "lk_slot": tuple(vs[i] for i in lk), "lk_vofs": tuple(vofs),
+                    "lk_val": tuple(vals), "lk_none": tuple(none)}
+        return self._cached("_lookup_schedule", make)
+
     def v_persistent(self) -> set[int]:
         """Inner values that must survive the upward pass: the root and those the downward pass reads."""
         return {self.root} | {c for i, pos in zip(self.down, self.down_terms())
@@ -293,7 +392,7 @@ class Tables:
         the other inner values, one block of consecutive slots per upward group."""
         def make():
             return v_layout(len(self.param) + self.n_slots, [self.kids(i) for i in range(self.n_nodes)],
-                            self.up_groups(), self.v_persistent())
+                            self.up_groups(), self.v_persistent() - set(self.lookups()), self.lookups())
         return self._cached("_v_layout", make)
 
     def down_reads(self, i: int, pos: list[int], j: int) -> bool:
@@ -398,6 +497,8 @@ class Tables:
             return self.up_schedule()[name]
         if name in DOWN_ARRAYS:
             return self.down_schedule()[name]
+        if name in LOOKUP_ARRAYS or name in LOOKUP_WORDS:
+            return self.lookup_schedule()[name]
         raise AttributeError(name)
 
     @property
@@ -430,6 +531,8 @@ class Tables:
         out = {name: len(getattr(self, name)) * CTYPE_BYTES[self.ctype(name)] for name in INT_ARRAYS
                if name not in CIRCUIT_ONLY}
         out["param"] = len(self.param) * self.word_bytes
+        for name in LOOKUP_WORDS:
+            out[name] = len(getattr(self, name)) * self.word_bytes
         return out
 
     def ram_bytes(self) -> dict[str, int]:
@@ -605,7 +708,7 @@ def first_difference(a: Tables, b: Tables) -> str | None:
     for name in ("op", "ofs", "child", "arg", "param", "slot_node", "var_slot", "clamp", "health"):
         x, y = getattr(a, name), getattr(b, name)
         for k in range(max(len(x), len(y))):
-            if k >= len(x) or k >= len(y) or not _same(x[k], y[k]):
+            if k >= len(x) or k >= len(y) or not same_word(x[k], y[k]):
                 xs = x[k] if k < len(x) else "(missing)"
                 ys = y[k] if k < len(y) else "(missing)"
                 return f"{name} row {k}: {xs} != {ys}"
@@ -617,7 +720,7 @@ def first_difference(a: Tables, b: Tables) -> str | None:
     return None
 
 
-def _same(x, y) -> bool:
+def same_word(x, y) -> bool:
     if isinstance(x, float) or isinstance(y, float) or isinstance(x, np.floating):
         return np.float32(x).tobytes() == np.float32(y).tobytes()
     return x == y
@@ -649,4 +752,4 @@ def circuit_of(tables: Tables, exact_params: list[Fraction] | None = None,
     return make_circuit(t.op, kids, ind, params, t.root, names, states)
 
 
-__all__ = ["Tables", "TablesError", "build_tables", "c_identifier", "circuit_of", "ctype_for", "first_difference"]
+__all__ = ["Tables", "TablesError", "build_tables", "c_identifier", "circuit_of", "ctype_for", "first_difference", "same_word"]

@@ -54,18 +54,21 @@ class VLayout:
     n_temporary: int                 # slots shared by the upward temporaries
 
 
-def v_layout(n_leaves: int, kids: list, groups: list[list[int]], persistent: set[int]) -> VLayout:
+def v_layout(n_leaves: int, kids: list, groups: list[list[int]], persistent: set[int],
+             pinned: tuple[int, ...] = ()) -> VLayout:
     """Slots for the upward pass over ``groups`` (the upward order cut into groups that are each all
-    persistent or all temporary; children come first): leaves keep their row, ``persistent`` inner nodes
-    get L, L+1, ... in order, and each temporary group the lowest block of consecutive slots (above
-    those) free when it starts. So every group stores into consecutive slots: the upward kernels need a
-    first slot per run, not an output index per node. A value is free once its last reader is done."""
+    persistent or all temporary; children come first): leaves keep their row, the ``pinned`` inner nodes
+    (written by observe, not by the pass: the lookups) get L, L+1, ... in order, the ``persistent`` inner
+    nodes the next ones in upward order, and each temporary group the lowest block of consecutive slots
+    (above those) free when it starts. So every group stores into consecutive slots: the upward kernels
+    need a first slot per run, not an output index per node. A value is free once its last reader is done."""
     order = [i for g in groups for i in g]
     last: dict[int, int] = {}
     for k, i in enumerate(order):
         for c in kids[i]:
             last[c] = k
-    inner_persistent = [i for i in order if i in persistent]
+    inner_persistent = list(pinned) + [i for i in order if i in persistent]
+    persistent = set(inner_persistent)
     slot = list(range(n_leaves)) + [-1] * (len(kids) - n_leaves)
     for k, i in enumerate(inner_persistent):
         slot[i] = n_leaves + k

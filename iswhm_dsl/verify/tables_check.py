@@ -272,7 +272,7 @@ def _params_from(shipped, parsed):
     import numpy as np
 
     from iswhm_dsl.compile.circuit import Op
-    from iswhm_dsl.runtime.tables import _same
+    from iswhm_dsl.runtime.tables import same_word
 
     nodes = np.flatnonzero(shipped.op == Op.PARAM).tolist()
     t = parsed.target
@@ -281,7 +281,7 @@ def _params_from(shipped, parsed):
         if k < len(nodes):
             x = shipped.param_exact[nodes[k]]
             entries.append(shipped.param_entries[nodes[k]])
-            exact.append(x if _same(t.from_fraction(x), raw) else t.to_fraction(raw))
+            exact.append(x if same_word(t.from_fraction(x), raw) else t.to_fraction(raw))
         else:
             entries.append(())
             exact.append(t.to_fraction(raw))

@@ -130,6 +130,27 @@ static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
     return (iswhm_prob_t)(q > (uint32_t)ISWHM_ONE ? (uint32_t)ISWHM_ONE : q);
 }
 
+/* The nodes whose value is a function of one variable's evidence alone (Tables.lookups) are not computed
+   by the upward pass: their words, tabulated in the target's arithmetic per observed state of the variable
+   (lk_val) and for "unobserved" (lk_none), are copied into v[] when the variable's evidence changes. */
+static void iswhm_lookup(uint32_t var, uint32_t state)
+{
+    uint32_t k = (uint32_t)pump_lk_ofs[var];
+    const uint32_t e = (uint32_t)pump_lk_ofs[var + 1u];
+    const iswhm_word_t *src = &pump_lk_val[(uint32_t)pump_lk_vofs[var] + state * (e - k)];
+    for (; k < e; ++k) {
+        W.v[pump_lk_slot[k]] = *src++;
+    }
+}
+
+static void iswhm_lookup_none(uint32_t var)
+{
+    uint32_t k;
+    for (k = (uint32_t)pump_lk_ofs[var]; k < (uint32_t)pump_lk_ofs[var + 1u]; ++k) {
+        W.v[pump_lk_slot[k]] = pump_lk_none[k];
+    }
+}
+
 void iswhm_unobserve_all(void)
 {
     uint32_t k;
@@ -148,6 +169,9 @@ void iswhm_unobserve_all(void)
         W.observed[k + 3u] = -1;
     }
     W.observed[PUMP_N_VARS - 1u] = -1;
+    for (k = 0u; k < 7u; ++k) {   /* every lookup unobserved */
+        W.v[pump_lk_slot[k]] = pump_lk_none[k];
+    }
     for (k = 0u; k < PUMP_N_CLAMPED; ++k) {   /* the flight-rule clamps */
         (void)iswhm_observe(pump_clamped[k], (uint32_t)pump_clamp[pump_clamped[k]]);
     }
@@ -179,6 +203,7 @@ int iswhm_observe(uint32_t var, uint32_t state)
     for (s = a; s < b; ++s) {
         W.v[ISWHM_P + s] = s - a == state ? ISWHM_ONE : ISWHM_ZERO;
     }
+    iswhm_lookup(var, state);
     W.observed[var] = (int8_t)state;
     W.have_v = 0u;
     W.have_d = 0u;
@@ -194,6 +219,7 @@ int iswhm_unobserve(uint32_t var)
     for (s = pump_var_slot[var]; s < pump_var_slot[var + 1u]; ++s) {
         W.v[ISWHM_P + s] = ISWHM_ONE;
     }
+    iswhm_lookup_none(var);
     W.observed[var] = -1;
     W.have_v = 0u;
     W.have_d = 0u;
@@ -496,28 +522,24 @@ static void iswhm_down_mul3(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
             W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
             if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
                 ep = dp;
-                /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 (zeros: the generic path) */
+                /* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 */
                 x0 = W.v[vp[0]];
                 x1 = W.v[vp[1]];
                 x2 = W.v[vp[2]];
-                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2)) {
-                    iswhm_mul_down(vp, ep, 3u, di, mk);
-                } else {
-                    if ((mk & 1u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(x1, x2));
-                        ISWHM_PUT(e, t);
-                    }
-                    if ((mk & 2u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(x0, x2));
-                        ISWHM_PUT(e, t);
-                    }
-                    if ((mk & 4u) != 0u) {
-                        e = *ep++;
-                        t = iswhm_mul(di, iswhm_mul(x0, x1));
-                        ISWHM_PUT(e, t);
-                    }
+                if ((mk & 1u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x1, x2));
+                    ISWHM_PUT(e, t);
+                }
+                if ((mk & 2u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x0, x2));
+                    ISWHM_PUT(e, t);
+                }
+                if ((mk & 4u) != 0u) {
+                    e = *ep++;
+                    t = iswhm_mul(di, iswhm_mul(x0, x1));
+                    ISWHM_PUT(e, t);
                 }
             }
         }
@@ -551,34 +573,30 @@ static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
                 x1 = W.v[vp[1]];
                 x2 = W.v[vp[2]];
                 x3 = W.v[vp[3]];
-                if (ISWHM_IS_ZERO(x0) || ISWHM_IS_ZERO(x1) || ISWHM_IS_ZERO(x2) || ISWHM_IS_ZERO(x3)) {
-                    iswhm_mul_down(vp, ep, 4u, di, mk);
-                } else {
-                    if ((mk & 3u) != 0u) {
-                        q = iswhm_mul(x2, x3);
-                        if ((mk & 1u) != 0u) {
-                            e = *ep++;
-                            t = iswhm_mul(di, iswhm_mul(x1, q));
-                            ISWHM_PUT(e, t);
-                        }
-                        if ((mk & 2u) != 0u) {
-                            e = *ep++;
-                            t = iswhm_mul(di, iswhm_mul(x0, q));
-                            ISWHM_PUT(e, t);
-                        }
+                if ((mk & 3u) != 0u) {
+                    q = iswhm_mul(x2, x3);
+                    if ((mk & 1u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x1, q));
+                        ISWHM_PUT(e, t);
                     }
-                    if ((mk & 12u) != 0u) {
-                        p = iswhm_mul(x0, x1);
-                        if ((mk & 4u) != 0u) {
-                            e = *ep++;
-                            t = iswhm_mul(di, iswhm_mul(p, x3));
-                            ISWHM_PUT(e, t);
-                        }
-                        if ((mk & 8u) != 0u) {
-                            e = *ep++;
-                            t = iswhm_mul(di, iswhm_mul(p, x2));
-                            ISWHM_PUT(e, t);
-                        }
+                    if ((mk & 2u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(x0, q));
+                        ISWHM_PUT(e, t);
+                    }
+                }
+                if ((mk & 12u) != 0u) {
+                    p = iswhm_mul(x0, x1);
+                    if ((mk & 4u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(p, x3));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 8u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(p, x2));
+                        ISWHM_PUT(e, t);
                     }
                 }
             }

@@ -18,12 +18,12 @@
 #define PUMP_MAX_FANIN 3u
 #define PUMP_ROOT 122u
 #define PUMP_N_DOWN 72u
-#define PUMP_N_UP_RUNS 16u
+#define PUMP_N_UP_RUNS 12u
 #define PUMP_N_DN_RUNS 18u
 #define PUMP_N_CLAMPED 1u
-#define PUMP_N_V 84u
+#define PUMP_N_V 86u
 #define PUMP_N_D 15u
-#define PUMP_ROOT_V 59u
+#define PUMP_ROOT_V 61u
 #define PUMP_ROOT_D 1u
 
 /* variables (index: name = state indices) */
@@ -55,11 +55,16 @@ extern const uint8_t pump_dn_run_n[18];
 extern const uint8_t pump_dn_vc[150];
 extern const uint8_t pump_dn_dc[108];
 extern const uint8_t pump_post_d[18];
-extern const uint8_t pump_up_child[196];
-extern const uint8_t pump_up_run_op[16];
-extern const uint8_t pump_up_run_k[16];
-extern const uint8_t pump_up_run_n[16];
-extern const uint8_t pump_up_run_out[16];
+extern const uint8_t pump_up_child[151];
+extern const uint8_t pump_up_run_op[12];
+extern const uint8_t pump_up_run_k[12];
+extern const uint8_t pump_up_run_n[12];
+extern const uint8_t pump_up_run_out[12];
+extern const uint8_t pump_lk_ofs[10];
+extern const uint8_t pump_lk_vofs[10];
+extern const uint8_t pump_lk_slot[7];
+extern const iswhm_word_t pump_lk_val[14];
+extern const iswhm_word_t pump_lk_none[7];
 extern const uint32_t pump_floor_raw;
 
 #endif /* PUMP_TABLES_H */
