@@ -152,3 +152,45 @@ int main(void)
     assert lines[0] == "-1 -1 -1"
     want = run_batch(cm.circuit, target, np.full((1, tables.n_vars), -1), clamps_of(model), tables.floor_raw)
     assert lines[1] == f"0 {int(want['posterior'][0, tables.var_slot[3]])}"
+
+
+@pytest.mark.parametrize("tname", ["q31@30", "bfp32"])
+def test_health_posteriors_are_the_posterior_words_in_health_order(tmp_path, tname):
+    """iswhm_health_posteriors (the paper's getPosteriors()) writes <MODEL>_N_HEALTH_STATES words, each
+    iswhm_posterior's word for that health state, over sampled evidence (some variables observed)."""
+    model, cm, target, tables, tb, layout = generate("rover", tname, tmp_path)
+    src = r'''#include <stdio.h>
+#include <stdint.h>
+#include "iswhm_eval.h"
+#include "%(model)s_tables.h"
+int main(void)
+{
+    int16_t ev[%(n_vars)d];
+    static iswhm_prob_t post[%(upper)s_N_HEALTH_STATES];
+    uint32_t v, s, k, n, bad = 0u, rows = 0u;
+    iswhm_init();
+    while (fread(ev, sizeof ev, 1, stdin) == 1) {
+        iswhm_unobserve_all();
+        for (v = 0u; v < %(n_vars)du; ++v) {
+            if (ev[v] >= 0) {
+                (void)iswhm_observe(v, (uint32_t)ev[v]);
+            }
+        }
+        n = iswhm_health_posteriors(post);
+        bad += n != %(upper)s_N_HEALTH_STATES;
+        for (k = 0u, n = 0u; k < iswhm_health_count(); ++k) {
+            v = iswhm_health_var(k);
+            for (s = 0u; s < iswhm_state_count(v); ++s, ++n) {
+                bad += post[n] != iswhm_posterior(v, s);
+            }
+        }
+        ++rows;
+    }
+    printf("%%lu %%lu\n", (unsigned long)rows, (unsigned long)bad);
+    return 0;
+}
+'''.replace("%(upper)s", tables.model.upper())
+    exe = compile_harness(tmp_path, tables.model, tables.n_vars, src, "health", ["iswhm_eval.c", f"{tables.model}_tables.c"])
+    ev = sample_evidence(model, 200, seed=5)
+    assert run_rows(exe, ev.astype(np.int16).tobytes()).decode().split() == ["200", "0"]
+    assert tables.n_health_states == sum(len(model[model.variables[v].name].states) for v in tables.health)

@@ -196,3 +196,21 @@ def test_bad_target_is_usage_error(tmp_path, capsys):
 def test_missing_directory_fails(tmp_path, capsys):
     status, found = verify_tables(BASE, tmp_path / "nowhere", capsys)
     assert status == 1 and codes(found) == {"ISW701"}
+
+
+def test_one_bit_in_a_lookup_word_is_refused_with_its_row(copy, capsys):
+    """The observe-time lookup words are derived from the parameters: one changed bit is a table row that
+    differs from the certified circuit, named with its row and line."""
+    spec, d = copy
+    path = d / "pump_tables.c"
+    text = path.read_text()
+    start = text.index("_lk_val[")
+    body = text.index("{", start) + 1
+    m = list(re.finditer(r"(\d+)u", text[body:]))[1]
+    a, b = body + m.start(), body + m.end()
+    path.write_text(text[:a] + f"{int(m.group(1)) ^ 4}u" + text[b:])
+    status, found = verify_tables(spec, d, capsys)
+    assert status == 1
+    row = [f for f in found if f["code"] == "ISW707"][0]
+    assert "lk_val row 1" in row["message"] and row["location"]["table_row"] == 1
+    assert row["location"]["path"].endswith("pump_tables.c") and row["location"]["line"] > 1

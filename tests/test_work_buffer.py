@@ -131,7 +131,10 @@ def replay_downward(t, v_content: dict[int, int]) -> None:
         for c in (kids[j] for j in terms):
             entry = t.dn_dc[dp]
             dp += 1
-            slot, first = entry >> 1, entry & 1
+            if t.target.kind == "fixed":                   # q formats: the slot alone (their add is exact)
+                slot, first = entry, c not in seen
+            else:
+                slot, first = entry >> 1, entry & 1
             assert slot != ZERO_SLOT and first == (c not in seen), f"step {k}: entry {entry} for child {c}"
             if first:
                 assert slot not in live, f"step {k}: child {c}'s first term overwrites node {live.get(slot)}"

@@ -443,6 +443,19 @@ _MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; o
          + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, x3))") + "\n" + _term(8, "iswhm_mul(di, iswhm_mul(p, x2))"), 4)
          + "\n}")
 
+_MUL5 = ("/* suf_2 = v3*v4, suf_1 = v2*suf_2, suf_0 = v1*suf_1; pre_2 = v0*v1, pre_3 = pre_2*v2, pre_4 = pre_3*v3;\n"
+         "   other_1 = v0*suf_1, other_2 = pre_2*suf_2, other_3 = pre_3*v4 (suffixes only down to the first child\n"
+         "   with a term, prefixes only up to the last) */\n"
+         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\nx3 = W.v[vp[3]];\nx4 = W.v[vp[4]];\n"
+         "q = ISWHM_ZERO;                    /* set below whenever child 0, 1 or 2 has a term (the only readers) */\n"
+         "if ((mk & 7u) != 0u) {\n    q = iswhm_mul(x3, x4);\n    if ((mk & 3u) != 0u) {\n        r = iswhm_mul(x2, q);\n"
+         + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, r))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, r))"), 8)
+         + "\n    }\n}\nif ((mk & 28u) != 0u) {\n    p = iswhm_mul(x0, x1);\n"
+         + _indent(_term(4, "iswhm_mul(di, iswhm_mul(p, q))"), 4)
+         + "\n    if ((mk & 24u) != 0u) {\n        p = iswhm_mul(p, x2);\n"
+         + _indent(_term(8, "iswhm_mul(di, iswhm_mul(p, x4))") + "\n" + _term(16, "iswhm_mul(di, iswhm_mul(p, x3))"), 8)
+         + "\n    }\n}")
+
 _MULJ = ("/* one child j gets a term: other_j = pre_j * suf_j by the contract's folds, no shortcut needed (a zero\n"
          "   child makes it ZERO exactly); q starts as suf_j (read but unused when j = n - 1) */\n"
          "q = W.v[vp[n - 1u]];\nfor (i = n - 1u; i-- > j + 1u;) {\n    q = iswhm_mul(W.v[vp[i]], q);\n}\n"
@@ -467,12 +480,16 @@ class DownKernel:
 _ADD_BODY = "for (j = 0u; j < n; ++j) {\n    e = ep[j];\n    ISWHM_PUT(e, di);\n}"
 DOWNWARD = {   # in dispatch order: a run takes the first kernel whose condition holds
     "gadd": DownKernel(f"(code & {DN_GUARD}u) != 0u", "n", "1u", "j, e", "", _ADD_BODY),
+    "add2": DownKernel("code == 2u", "n", None, "e", "", "e = ep[0];\nISWHM_PUT(e, di);\ne = ep[1];\nISWHM_PUT(e, di);"),
+    "add3": DownKernel("code == 3u", "n", None, "e", "", "e = ep[0];\nISWHM_PUT(e, di);\ne = ep[1];\nISWHM_PUT(e, di);\n"
+                       "e = ep[2];\nISWHM_PUT(e, di);"),
     "add": DownKernel("(code & 0x80u) == 0u", "n", None, "j, e", "", _ADD_BODY),
     "mul2": DownKernel("n == 2u", "mk", "3u", "e", "x0, x1, t",
                        "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
                        + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
     "mul3": DownKernel("n == 3u", "mk", "4u", "e", "x0, x1, x2, t", _MUL3),
     "mul4": DownKernel("n == 4u", "mk", "5u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
+    "mul5": DownKernel("n == 5u && (mk & (mk - 1u)) != 0u", "mk", "6u", "e", "x0, x1, x2, x3, x4, p, q, r, t", _MUL5),
     "mulj": DownKernel("(mk & (mk - 1u)) == 0u", "n, mk", "n + 1u", "i, j, e", "p, q, t", _MULJ,
                        "for (j = 0u; j + 1u < n && ((mk >> j) & 1u) == 0u; ++j) {   /* the one child with a term */\n}\n"),
     "mul": DownKernel(None, "n, mk", "n + 1u", "", "", "iswhm_mul_down(vp, ep, n, di, mk);"),
@@ -565,12 +582,12 @@ def _lookups_none(t: Tables) -> str:
 
 
 def _put_macro(t: Tables) -> str:
-    """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (d slot << 1 | first). The slot
-    is ZERO until its first term, so adding is always exact; where add is a call (bfp32, float32) the
-    first term is stored instead (add(ZERO, t) = t bit for bit), where it is one instruction (q formats)
-    the test would cost more than it saves."""
+    """ISWHM_PUT(e, t): one term t for the child whose dn_dc entry is e (bfp32, float32: d slot << 1 |
+    first; q formats: the d slot). The slot is ZERO until its first term, so adding is always exact; where
+    add is a call (bfp32, float32) the first term is stored instead (add(ZERO, t) = t bit for bit), where
+    it is one instruction (q formats) the test would cost more than it saves, and the entry has no flag."""
     if t.target.kind == "fixed":
-        return "#define ISWHM_PUT(e, t) (W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)))\n"
+        return "#define ISWHM_PUT(e, t) (W.d[(e)] = iswhm_add(W.d[(e)], (t)))\n"
     return ("#define ISWHM_PUT(e, t) \\\n    do { \\\n        if (((e) & 1u) != 0u) { \\\n"
             "            W.d[(e) >> 1] = (t); \\\n        } else { \\\n"
             "            W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)); \\\n        } \\\n    } while (0)\n")
@@ -646,6 +663,7 @@ def render_tables_h(t: Tables, meta: dict) -> str:
              f"#define {M}_N_NODES {t.n_nodes}u", f"#define {M}_N_EDGES {len(t.child)}u",
              f"#define {M}_N_PARAMS {len(t.param)}u", f"#define {M}_N_VARS {t.n_vars}u",
              f"#define {M}_N_SLOTS {t.n_slots}u", f"#define {M}_N_HEALTH {len(t.health)}u",
+             f"#define {M}_N_HEALTH_STATES {t.n_health_states}u",
              f"#define {M}_MAX_FANIN {t.max_fanin}u", f"#define {M}_ROOT {t.root}u",
              f"#define {M}_N_DOWN {len(t.down)}u", f"#define {M}_N_UP_RUNS {len(t.up_run_n)}u",
              f"#define {M}_N_DN_RUNS {len(t.dn_run_n)}u", f"#define {M}_N_CLAMPED {len(t.clamped)}u",
@@ -695,6 +713,7 @@ void iswhm_unobserve_all(void);                        /* re-applies the flight-
 iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) */
 void iswhm_differentiate(void);                        /* downward pass */
 iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state);
+uint32_t iswhm_health_posteriors(iswhm_prob_t *out);  /* every health posterior (<MODEL>_N_HEALTH_STATES) */
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state);  /* P(x, e - X) */
 iswhm_word_t iswhm_evidence_probability(void);
 int iswhm_below_floor(void);                           /* P(e) below the certified floor (or 0) */
@@ -976,6 +995,24 @@ iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state)
     return iswhm_div(W.d[{m}_post_d[slot]], W.f);
 }}
 
+/* The paper's getPosteriors(): P(x | e) of every state of every health variable, in health order then
+   state order, into out[0 .. {M}_N_HEALTH_STATES - 1]; each is iswhm_posterior's word. Returns the count. */
+uint32_t iswhm_health_posteriors(iswhm_prob_t *out)
+{{
+    uint32_t k, s, e, n = 0u;
+    if (!W.have_d) {{
+        iswhm_differentiate();
+    }}
+    for (k = 0u; k < {M}_N_HEALTH; ++k) {{
+        s = {m}_var_slot[{m}_health[k]];
+        e = {m}_var_slot[{m}_health[k] + 1u];
+        for (; s < e; ++s) {{
+            out[n++] = ISWHM_IS_ZERO(W.v[ISWHM_P + s]) ? ({ct.prob})0 : iswhm_div(W.d[{m}_post_d[s]], W.f);
+        }}
+    }}
+    return n;
+}}
+
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)
 {{
     uint32_t slot;
@@ -1038,8 +1075,12 @@ class ParseError(ValueError):
     """The tables file does not have the generated layout; the message names the array and row."""
 
 
-def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
-    """Read a generated ``<model>_tables.c`` back into :class:`Tables` (raises :class:`ParseError`)."""
+def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = True) -> Tables:
+    """Read a generated ``<model>_tables.c`` back into :class:`Tables` (raises :class:`ParseError`).
+    The lookup words (lk_val, lk_none) are derived from the parameters: with ``check_words`` a file whose
+    words are not the ones its own parameters give is refused; without, they are kept for
+    :func:`lookup_word_problems` (the verifier checks the parameters against the certified circuit first,
+    so a changed parameter is reported as itself, not as the lookups it changes)."""
     from iswhm_dsl.runtime.targets import get_target
 
     head = _BANNER.search(text)
@@ -1095,14 +1136,25 @@ def parse_tables_c(text: str, var_names=(), var_states=()) -> Tables:
                 if k >= len(want) or k >= len(got) or want[k] != got[k]:
                     raise ParseError(f"{model}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
                                      f"schedule the tables give ({want[k] if k < len(want) else '(none)'})")
-        for key in LOOKUP_WORDS:
-            want, got = getattr(t, key), arrays[key]
-            k = next((k for k in range(max(len(want), len(got)))
-                      if k >= len(want) or k >= len(got) or not same_word(want[k], got[k])), None)
-            if k is not None:
-                raise ParseError(f"{model}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
-                                 f"word the tables give ({want[k] if k < len(want) else '(none)'})")
+        object.__setattr__(t, "_file_words", {key: tuple(arrays[key]) for key in LOOKUP_WORDS})
+        problems = lookup_word_problems(t)
+        if check_words and problems:
+            raise ParseError(f"{model}_{problems[0]}")
     return t
+
+
+def lookup_word_problems(t: Tables) -> list[str]:
+    """Where a parsed file's lookup words differ from the ones its tables give ("lk_val row 7: ..."; empty
+    when they agree)."""
+    out = []
+    for key, got in getattr(t, "_file_words", {}).items():
+        want = getattr(t, key)
+        k = next((k for k in range(max(len(want), len(got)))
+                  if k >= len(want) or k >= len(got) or not same_word(want[k], got[k])), None)
+        if k is not None:
+            out.append(f"{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the word the "
+                       f"tables give ({want[k] if k < len(want) else '(none)'})")
+    return out
 
 
 def _parse_params(body: str, target, name: str, line: int) -> list:
@@ -1122,14 +1174,15 @@ def _parse_params(body: str, target, name: str, line: int) -> list:
     return out
 
 
-_DEFINE = re.compile(r"#define\s+(\w+)_(N_NODES|N_EDGES|N_PARAMS|N_VARS|N_SLOTS|N_HEALTH|MAX_FANIN|ROOT|N_DOWN|N_UP_RUNS"
+_DEFINE = re.compile(r"#define\s+(\w+)_(N_NODES|N_EDGES|N_PARAMS|N_VARS|N_SLOTS|N_HEALTH|N_HEALTH_STATES|MAX_FANIN|ROOT|N_DOWN|N_UP_RUNS"
                      r"|N_DN_RUNS|N_CLAMPED|N_V|N_D|ROOT_V|ROOT_D)\s+(\d+)u")
 
 
 def header_problems(t: Tables, header: str) -> list[str]:
     """Where ``<model>_tables.h`` disagrees with the tables (its sizes size the work buffer)."""
     want = {"N_NODES": t.n_nodes, "N_EDGES": len(t.child), "N_PARAMS": len(t.param), "N_VARS": t.n_vars,
-            "N_SLOTS": t.n_slots, "N_HEALTH": len(t.health), "MAX_FANIN": t.max_fanin, "ROOT": t.root,
+            "N_SLOTS": t.n_slots, "N_HEALTH": len(t.health), "N_HEALTH_STATES": t.n_health_states,
+            "MAX_FANIN": t.max_fanin, "ROOT": t.root,
             "N_DOWN": len(t.down), "N_UP_RUNS": len(t.up_run_n), "N_DN_RUNS": len(t.dn_run_n),
             "N_CLAMPED": len(t.clamped), "N_V": t.n_v, "N_D": t.n_d,
             "ROOT_V": t.root_v, "ROOT_D": t.root_d}
@@ -1138,5 +1191,5 @@ def header_problems(t: Tables, header: str) -> list[str]:
             if got.get(k) != v]
 
 
-__all__ = ["CTarget", "DOWNWARD", "ParseError", "UPWARD", "c_target", "header_problems", "parse_tables_c",
-           "render_all"]
+__all__ = ["CTarget", "DOWNWARD", "ParseError", "UPWARD", "c_target", "header_problems", "lookup_word_problems",
+           "parse_tables_c", "render_all"]

@@ -41,7 +41,9 @@ dn_vc      MUL children   per scheduled MUL view of fan-in >= 2 and per guarded 
                           (:meth:`Tables.down_guard`), then the v slots of the view's children if it is a MUL
                           (a value no kernel uses: a nonzero parameter's slot, :meth:`Tables.down_reads`);
                           one more such slot at the end
-dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term
+dn_dc      terms          per term the child's d slot << 1, | 1 when it is the child's first term (q formats,
+                          whose add is exact so a first term is added to the ZERO slot like any other:
+                          the d slot alone)
 post_d     slots          the d slot of every indicator slot (0: the ZERO word; unserved variables)
 ========== ============== ==============================================================================
 
@@ -149,6 +151,11 @@ class Tables:
     @property
     def n_vars(self) -> int:
         return len(self.clamp)
+
+    @property
+    def n_health_states(self) -> int:
+        """Posteriors iswhm_health_posteriors writes: the states of every health variable."""
+        return sum(self.var_slot[v + 1] - self.var_slot[v] for v in self.health)
 
     @property
     def max_fanin(self) -> int:
@@ -443,10 +450,12 @@ class Tables:
         view its guard's v slot (:meth:`down_guard`), then (MUL) the v slots of all the view's children
         (``dn_vc``, concatenated, and one unread slot at the end: the C's pointer to a node's children,
         one past its guard, stays within the array); per term the child's d slot << 1 | 1 when it is the child's first term
+        (q formats: the d slot alone -- their add is exact, so ISWHM_PUT adds every term, the first into ZERO)
         (``dn_dc``, concatenated); per indicator slot the d slot the posterior reads (``post_d``, 0 = the
         never-written ZERO word)."""
         def make():
             vs, dl, unread = self.v_layout().slot, self.d_layout(), self.unread_slot()
+            exact_add = self.target.kind == "fixed"   # dn_dc: no first-term flag where adding is exact
             self_slot, code, vc, dc = [], [], [], []
             for i, pos, first in zip(self.down, self.down_terms(), dl.first):
                 kids, g = self.down_kids(i), self.down_guard(i)
@@ -460,7 +469,7 @@ class Tables:
                     vc.append(vs[g])
                 else:
                     code.append(len(pos))
-                dc.extend(dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
+                dc.extend(dl.slot[kids[j]] if exact_add else dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
             vc.append(unread)            # never read: the run loops' pointer, one past a guard, stays in the array
             runs: list[list[int]] = []
             for c in code:

@@ -154,7 +154,7 @@ class TablesCheck(Check):
             return []                                          # reported as missing files
         text = tpath.read_text(encoding="utf-8", errors="replace")
         try:
-            parsed = c_render.parse_tables_c(text, model.names, [v.states for v in model.variables])
+            parsed = c_render.parse_tables_c(text, model.names, [v.states for v in model.variables], check_words=False)
         except c_render.ParseError as exc:
             return [self.finding("ISW706", f"{tpath.name}: {exc}", Location(file=str(tpath)))]
         problems = parsed.problems()
@@ -189,6 +189,11 @@ class TablesCheck(Check):
                                         Location(span=_row_span(tpath, text, prefix, diff), file=str(tpath),
                                                  table_row=_row(diff)),
                                         "regenerate with `iswhm tables`; never edit generated tables"))
+            else:                      # the parameters are the circuit's: the lookup words must be theirs
+                out += [self.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, prefix, p),
+                                                                             file=str(tpath), table_row=_row(p)),
+                                     "regenerate with `iswhm tables`; never edit generated tables")
+                        for p in c_render.lookup_word_problems(parsed)[:5]]
             out += self._sources(directory, parsed, cert)
         exact, entries = _params_from(shipped, parsed)
         rebuilt = circuit_of(parsed, exact, entries)

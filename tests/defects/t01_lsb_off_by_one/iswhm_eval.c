@@ -323,7 +323,7 @@ iswhm_word_t iswhm_evaluate(void)
    a left-out first term leaves the slot at ZERO, which is the child's d in the contract's sequence
    before any term (d starts at ZERO). So every live slot equals the contract's d of its node after the
    same terms in the same order, and a node's d is complete when it is processed (its parents come first). */
-#define ISWHM_PUT(e, t) (W.d[(e) >> 1] = iswhm_add(W.d[(e) >> 1], (t)))
+#define ISWHM_PUT(e, t) (W.d[(e)] = iswhm_add(W.d[(e)], (t)))
 
 /* number of set bits of a mask (one turn per set bit: at most 3) */
 static uint32_t iswhm_bits(uint32_t mk)
@@ -439,6 +439,58 @@ static void iswhm_down_gadd(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
     }
     cur->sp = sp;
     cur->vp = vp - 1;
+    cur->dp = dp;
+}
+
+static void iswhm_down_add2(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = n;
+    uint32_t s, e;
+    iswhm_word_t di;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            e = ep[0];
+            ISWHM_PUT(e, di);
+            e = ep[1];
+            ISWHM_PUT(e, di);
+        }
+        dp += nt;
+    }
+    cur->sp = sp;
+    cur->dp = dp;
+}
+
+static void iswhm_down_add3(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = n;
+    uint32_t s, e;
+    iswhm_word_t di;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            ep = dp;
+            e = ep[0];
+            ISWHM_PUT(e, di);
+            e = ep[1];
+            ISWHM_PUT(e, di);
+            e = ep[2];
+            ISWHM_PUT(e, di);
+        }
+        dp += nt;
+    }
+    cur->sp = sp;
     cur->dp = dp;
 }
 
@@ -609,6 +661,78 @@ static void iswhm_down_mul4(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
     cur->dp = dp;
 }
 
+static void iswhm_down_mul5(iswhm_cursor_t *cur, uint32_t cnt, uint32_t mk)
+{
+    const uint8_t *sp = cur->sp;
+    const uint8_t *vp = cur->vp + 1;             /* past the first node's guard */
+    const uint8_t *dp = cur->dp;
+    const uint8_t *ep;
+    const uint32_t nt = iswhm_bits(mk);
+    uint32_t s, e;
+    iswhm_word_t di, x0, x1, x2, x3, x4, p, q, r, t;
+    for (; cnt != 0u; --cnt) {
+        s = *sp++;
+        di = W.d[s];
+        if (!ISWHM_IS_ZERO(di)) {
+            W.d[s] = ISWHM_ZERO;           /* the slot is free from here: keep it ZERO */
+            if (!ISWHM_IS_ZERO(W.v[vp[-1]])) {     /* the guard: ZERO makes every term ZERO */
+                ep = dp;
+                /* suf_2 = v3*v4, suf_1 = v2*suf_2, suf_0 = v1*suf_1; pre_2 = v0*v1, pre_3 = pre_2*v2, pre_4 = pre_3*v3;
+                   other_1 = v0*suf_1, other_2 = pre_2*suf_2, other_3 = pre_3*v4 (suffixes only down to the first child
+                   with a term, prefixes only up to the last) */
+                x0 = W.v[vp[0]];
+                x1 = W.v[vp[1]];
+                x2 = W.v[vp[2]];
+                x3 = W.v[vp[3]];
+                x4 = W.v[vp[4]];
+                q = ISWHM_ZERO;                    /* set below whenever child 0, 1 or 2 has a term (the only readers) */
+                if ((mk & 7u) != 0u) {
+                    q = iswhm_mul(x3, x4);
+                    if ((mk & 3u) != 0u) {
+                        r = iswhm_mul(x2, q);
+                        if ((mk & 1u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(x1, r));
+                            ISWHM_PUT(e, t);
+                        }
+                        if ((mk & 2u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(x0, r));
+                            ISWHM_PUT(e, t);
+                        }
+                    }
+                }
+                if ((mk & 28u) != 0u) {
+                    p = iswhm_mul(x0, x1);
+                    if ((mk & 4u) != 0u) {
+                        e = *ep++;
+                        t = iswhm_mul(di, iswhm_mul(p, q));
+                        ISWHM_PUT(e, t);
+                    }
+                    if ((mk & 24u) != 0u) {
+                        p = iswhm_mul(p, x2);
+                        if ((mk & 8u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(p, x4));
+                            ISWHM_PUT(e, t);
+                        }
+                        if ((mk & 16u) != 0u) {
+                            e = *ep++;
+                            t = iswhm_mul(di, iswhm_mul(p, x3));
+                            ISWHM_PUT(e, t);
+                        }
+                    }
+                }
+            }
+        }
+        dp += nt;
+        vp += 6u;
+    }
+    cur->sp = sp;
+    cur->vp = vp - 1;
+    cur->dp = dp;
+}
+
 static void iswhm_down_mulj(iswhm_cursor_t *cur, uint32_t cnt, uint32_t n, uint32_t mk)
 {
     const uint8_t *sp = cur->sp;
@@ -706,6 +830,10 @@ void iswhm_differentiate(void)
         mk = code >> 8;                    /* MUL: bit j set when child j receives a term */
         if ((code & 64u) != 0u) {
             iswhm_down_gadd(&cur, cnt, n);
+        } else if (code == 2u) {
+            iswhm_down_add2(&cur, cnt, n);
+        } else if (code == 3u) {
+            iswhm_down_add3(&cur, cnt, n);
         } else if ((code & 0x80u) == 0u) {
             iswhm_down_add(&cur, cnt, n);
         } else if (n == 2u) {
@@ -714,6 +842,8 @@ void iswhm_differentiate(void)
             iswhm_down_mul3(&cur, cnt, mk);
         } else if (n == 4u) {
             iswhm_down_mul4(&cur, cnt, mk);
+        } else if (n == 5u && (mk & (mk - 1u)) != 0u) {
+            iswhm_down_mul5(&cur, cnt, mk);
         } else if ((mk & (mk - 1u)) == 0u) {
             iswhm_down_mulj(&cur, cnt, n, mk);
         } else {
@@ -745,6 +875,24 @@ iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state)
         return (uint32_t)0;
     }
     return iswhm_div(W.d[pump_post_d[slot]], W.f);
+}
+
+/* The paper's getPosteriors(): P(x | e) of every state of every health variable, in health order then
+   state order, into out[0 .. PUMP_N_HEALTH_STATES - 1]; each is iswhm_posterior's word. Returns the count. */
+uint32_t iswhm_health_posteriors(iswhm_prob_t *out)
+{
+    uint32_t k, s, e, n = 0u;
+    if (!W.have_d) {
+        iswhm_differentiate();
+    }
+    for (k = 0u; k < PUMP_N_HEALTH; ++k) {
+        s = pump_var_slot[pump_health[k]];
+        e = pump_var_slot[pump_health[k] + 1u];
+        for (; s < e; ++s) {
+            out[n++] = ISWHM_IS_ZERO(W.v[ISWHM_P + s]) ? (uint32_t)0 : iswhm_div(W.d[pump_post_d[s]], W.f);
+        }
+    }
+    return n;
 }
 
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state)

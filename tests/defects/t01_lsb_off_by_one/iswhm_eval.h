@@ -20,6 +20,7 @@ void iswhm_unobserve_all(void);                        /* re-applies the flight-
 iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) */
 void iswhm_differentiate(void);                        /* downward pass */
 iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state);
+uint32_t iswhm_health_posteriors(iswhm_prob_t *out);  /* every health posterior (<MODEL>_N_HEALTH_STATES) */
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state);  /* P(x, e - X) */
 iswhm_word_t iswhm_evidence_probability(void);
 int iswhm_below_floor(void);                           /* P(e) below the certified floor (or 0) */

@@ -15,6 +15,7 @@
 #define PUMP_N_VARS 9u
 #define PUMP_N_SLOTS 18u
 #define PUMP_N_HEALTH 3u
+#define PUMP_N_HEALTH_STATES 6u
 #define PUMP_MAX_FANIN 3u
 #define PUMP_ROOT 122u
 #define PUMP_N_DOWN 72u
