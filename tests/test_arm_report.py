@@ -84,6 +84,7 @@ def test_report_sizes_and_cycles(pump, target):
         assert sum(c["by_class"].values()) == c["cycles"]
     lines = arm_report.format_report(rep)
     assert any("cycle [observe all]" in x for x in lines)
+    assert rep["cflags"].endswith("-O2" if target.startswith("q") else "-Os")       # the target's level
 
 
 def test_traced_arm_run_computes_the_emulated_result(pump):
@@ -99,7 +100,7 @@ def test_traced_arm_run_computes_the_emulated_result(pump):
         for name, text in files.items():
             (work / name).write_text(text)
         for thumb in (False, True):
-            elf = arm_report.build_harness(work, t.model, t.n_vars, ev, thumb, work)
+            elf = arm_report.build_harness(work, t.model, t.n_vars, ev, thumb, work, arm_report.cflags_for(files))
             status = subprocess.run(["qemu-arm", "-cpu", "ti925t", str(elf)], capture_output=True).returncode
             want = run_batch(circuit, target, np.array([ev]), clamps_of(model), t.floor_raw)
             total = sum(int(want["posterior"][0, t.var_slot[v] + s]) for v in t.health

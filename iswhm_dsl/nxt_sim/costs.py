@@ -34,9 +34,10 @@ OP_CYCLES = {
 
 # Cycles of one reasoning cycle of the generated C (observe, evaluate, differentiate, posteriors) per
 # circuit edge, in the worst case (no evidence: nothing is zero, nothing skipped). Measured on the
-# rover (2,262 edges) with bench/tables_targets.py: ARM mode, -Os, qemu-arm trace priced per ARM7TDMI
-# instruction class (docs/tables.md, "Rover figures"). Re-measure when the evaluator changes.
-EDGE_CYCLES = {"q15": 113_134 / 2262, "q31": 119_415 / 2262, "bfp32": 187_280 / 2262, "float32": 352_971 / 2262}
+# rover (2,262 edges) with bench/tables_targets.py: ARM mode at the target's level (arm_report.OPT_LEVEL),
+# qemu-arm trace priced per ARM7TDMI instruction class (docs/tables.md, "Rover figures"). Re-measure when
+# the evaluator changes.
+EDGE_CYCLES = {"q15": 84_132 / 2262, "q31": 88_151 / 2262, "bfp32": 157_771 / 2262, "float32": 270_842 / 2262}
 
 
 @dataclass(frozen=True)

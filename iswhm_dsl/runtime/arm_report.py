@@ -1,11 +1,12 @@
 """Embedded build report: section sizes with arm-none-eabi-gcc and an ARM7TDMI cycle estimate under qemu-arm.
 
 Method (docs/tables.md): the generated ``<model>_tables.c`` and ``iswhm_eval.c`` are compiled with
-``-mcpu=arm7tdmi -Os`` (ARM, and ``-mthumb``); ``arm-none-eabi-size -A`` of the two objects gives
+``-mcpu=arm7tdmi`` and the target's optimisation level (:data:`OPT_LEVEL`: -O2 for the q formats, else
+-Os), in ARM mode and with ``-mthumb``; ``arm-none-eabi-size -A`` of the two objects gives
 .text/.rodata/.data/.bss. A freestanding harness (no libc; exits through the Linux ``exit`` system
-call, so ``qemu-arm`` user mode runs it) performs one full reasoning cycle: unobserve all, observe
-the evidence, evaluate, differentiate, read every health posterior and the below-floor flag, between
-two marker functions. ``qemu-arm -singlestep -d exec,nochain`` logs every executed instruction's
+call, so ``qemu-arm`` user mode runs it) performs one full reasoning cycle as the paper's Listing 1
+does: observe the evidence, evaluate, differentiate, read every health posterior
+(``iswhm_health_posteriors``) and the below-floor flag, between two marker functions. ``qemu-arm -singlestep -d exec,nochain`` logs every executed instruction's
 address; each address is classified from ``arm-none-eabi-objdump -d`` and charged the ARM7TDMI
 cycle count of its class (:data:`COSTS`, from the ARM7TDMI technical reference manual, zero wait
 states): data processing 1 (+1 register-specified shift, 3 when it writes the PC), LDR 3 (5 to PC),
@@ -25,7 +26,19 @@ from pathlib import Path
 GCC, SIZE, OBJDUMP, NM, QEMU = "arm-none-eabi-gcc", "arm-none-eabi-size", "arm-none-eabi-objdump", \
     "arm-none-eabi-nm", "qemu-arm"
 CLOCK_HZ = 48_000_000
-CFLAGS = ("-std=c99", "-mcpu=arm7tdmi", "-Os", "-ffreestanding", "-Wall", "-Wextra", "-Werror", "-pedantic")
+CFLAGS = ("-std=c99", "-mcpu=arm7tdmi", "-ffreestanding", "-Wall", "-Wextra", "-Werror", "-pedantic")
+# Per target the level that runs one cycle fastest (measured on the rover, docs/tables.md): the q formats'
+# word ops are a multiply and a shift, and -O2 takes ~11 % off their cycle for ~1.1 KB of flash; bfp32's
+# and float32's are larger inlined bodies or calls, where -O2 only grows the code (bfp32: +3.4 KB, no faster).
+OPT_LEVEL = {"q15": "-O2", "q31": "-O2"}
+DEFAULT_OPT = "-Os"
+_TARGET = re.compile(r'#define ISWHM_TARGET "(\w+)')
+
+
+def cflags_for(files: dict[str, str]) -> tuple[str, ...]:
+    """The build flags for the generated files: CFLAGS and the target's optimisation level."""
+    m = _TARGET.search(files.get("iswhm_eval.h", ""))
+    return CFLAGS + (OPT_LEVEL.get(m.group(1) if m else "", DEFAULT_OPT),)
 
 
 def missing_tools(need_qemu: bool = True) -> list[str]:
@@ -48,12 +61,12 @@ def object_sizes(obj: Path) -> dict[str, int]:
     return sizes
 
 
-def build_sizes(src_dir: Path, model: str, thumb: bool, work: Path) -> dict[str, int]:
+def build_sizes(src_dir: Path, model: str, thumb: bool, work: Path, flags: tuple[str, ...]) -> dict[str, int]:
     """Summed sections of the tables and evaluator objects."""
     total = {".text": 0, ".rodata": 0, ".data": 0, ".bss": 0}
     for name in (f"{model}_tables.c", "iswhm_eval.c"):
         obj = work / (name + (".thumb" if thumb else ".arm") + ".o")
-        _run([GCC, *CFLAGS, *(["-mthumb"] if thumb else []), f"-I{src_dir}", "-c", str(src_dir / name),
+        _run([GCC, *flags, *(["-mthumb"] if thumb else []), f"-I{src_dir}", "-c", str(src_dir / name),
               "-o", str(obj)])
         for k, v in object_sizes(obj).items():
             total[k] += v
@@ -108,11 +121,11 @@ static void harness_exit(int code)
 
 void _start(void)
 {
-    uint32_t v, k, s, acc = 0u;
-    iswhm_init();
+    static iswhm_prob_t post[%(model_upper)s_N_HEALTH_STATES];
+    uint32_t v, k, n, acc = 0u;
+    iswhm_init();                      /* nothing observed, the flight-rule clamps applied */
     iswhm_cycle_begin();
-    iswhm_unobserve_all();
-    for (v = 0u; v < %(n_vars)du; ++v) {
+    for (v = 0u; v < %(n_vars)du; ++v) {   /* the paper's Listing 1: observe every sensor and command */
         if (evidence[v] >= 0) {
             (void)iswhm_observe(v, (uint32_t)evidence[v]);
         }
@@ -122,11 +135,9 @@ void _start(void)
     iswhm_cycle_mark();
     iswhm_differentiate();
     iswhm_cycle_mark();
-    for (k = 0u; k < iswhm_health_count(); ++k) {
-        v = iswhm_health_var(k);
-        for (s = 0u; s < iswhm_state_count(v); ++s) {
-            acc += (uint32_t)iswhm_posterior(v, s);
-        }
+    n = iswhm_health_posteriors(post);     /* Listing 1's getPosteriors() */
+    for (k = 0u; k < n; ++k) {
+        acc += (uint32_t)post[k];
     }
     acc += (uint32_t)iswhm_below_floor();
     iswhm_cycle_end();
@@ -138,12 +149,13 @@ void _start(void)
 """
 
 
-def build_harness(src_dir: Path, model: str, n_vars: int, evidence, thumb: bool, work: Path) -> Path:
-    text = HARNESS % {"model": model, "n_vars": n_vars, "evidence": ", ".join(str(int(x)) for x in evidence)}
+def build_harness(src_dir: Path, model: str, n_vars: int, evidence, thumb: bool, work: Path,
+                  flags: tuple[str, ...]) -> Path:
+    text = HARNESS % {"model": model, "model_upper": model.upper(), "n_vars": n_vars, "evidence": ", ".join(str(int(x)) for x in evidence)}
     src = work / "cycle_harness.c"
     src.write_text(text)
     elf = work / ("cycle" + (".thumb" if thumb else ".arm") + ".elf")
-    _run([GCC, *CFLAGS, *(["-mthumb"] if thumb else []), "-nostdlib", "-nostartfiles", "-static",
+    _run([GCC, *flags, *(["-mthumb"] if thumb else []), "-nostdlib", "-nostartfiles", "-static",
           f"-I{src_dir}", str(src), str(src_dir / "iswhm_eval.c"), str(src_dir / f"{model}_tables.c"),
           "-lgcc", "-Wl,-e,_start", "-o", str(elf)])
     return elf
@@ -318,20 +330,21 @@ def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, 
         for name, text in files.items():
             if name.endswith((".c", ".h")):
                 (src / name).write_text(text)
-        out: dict = {"available": True, "cflags": " ".join(CFLAGS), "clock_hz": CLOCK_HZ, "modes": {}}
+        flags = cflags_for(files)
+        out: dict = {"available": True, "cflags": " ".join(flags), "clock_hz": CLOCK_HZ, "modes": {}}
         qemu = shutil.which(QEMU) is not None
         if not qemu:
             out["cycles_reason"] = f"{QEMU} not installed (Debian: qemu-user)"
         for mode in modes:
             thumb = mode == "thumb"
-            entry: dict = {"sizes": build_sizes(src, model, thumb, work)}
+            entry: dict = {"sizes": build_sizes(src, model, thumb, work, flags)}
             s = entry["sizes"]
             entry["flash"] = s[".text"] + s[".rodata"] + s[".data"]
             entry["ram"] = s[".data"] + s[".bss"]
             if qemu:
                 entry["cycles"] = {}
                 for label, ev in evidences.items():
-                    elf = build_harness(src, model, n_vars, ev, thumb, work)
+                    elf = build_harness(src, model, n_vars, ev, thumb, work, flags)
                     est = trace_cycles(elf, work)
                     entry["cycles"][label] = {"instructions": est.instructions, "cycles": est.cycles,
                                               "microseconds_at_48MHz": round(est.microseconds, 1),
