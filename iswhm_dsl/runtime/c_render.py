@@ -109,6 +109,9 @@ class CTarget:
     zero_test = "((x) == 0u)"
     below_floor = "(ISWHM_IS_ZERO(f) || (f) < ISWHM_FLOOR_RAW)"
     print_hex = False
+    # fan-ins with a straight-line upward kernel: a q word op is a few instructions, so up to 6 (the
+    # rover's widest); bfp32's and float32's inlined ops would grow the code by ~3 KB for ~2 % (bfp32)
+    unrolled = (2, 3, 4, 5, 6)
 
     def __init__(self, target):
         self.target = target
@@ -193,6 +196,7 @@ class Float32(CTarget):
     prob = "float"
     zero_test = "((x) == 0.0f)"
     below_floor = "(ISWHM_IS_ZERO(f))"
+    unrolled = (2, 3, 4)
 
     def describe(self) -> str:
         return "IEEE binary32 float, round to nearest even, no FMA contraction (-ffp-contract=off)"
@@ -228,6 +232,7 @@ class Bfp32(CTarget):
     prob = "uint32_t"
     zero_test = "((x).m == 0u)"
     below_floor = "(ISWHM_IS_ZERO(f))"
+    unrolled = (2, 3, 4)
 
     def describe(self) -> str:
         return "bfp32: {uint32 m; int32 e}, value m * 2^e, m == 0 or m >= 2^31; posteriors Q1.31"
@@ -368,7 +373,6 @@ def c_target(target) -> CTarget:
 # every node is its own left fold, so the order of nodes does not change a bit of v[]. Per op: the C
 # function of the fold, and the fan-ins that get a straight-line kernel (others: the generic loop).
 UPWARD = {Op.ADD: "iswhm_add", Op.MUL: "iswhm_mul"}
-UNROLLED = (2, 3, 4)
 
 
 def _indent(text: str, n: int) -> str:
@@ -383,11 +387,11 @@ def _fold(fn: str, k: int, first: int = 0) -> str:
     return acc
 
 
-def _run_cases(fn: str, stop: str, first: int = 0, guard: str = "") -> str:
+def _run_cases(fn: str, stop: str, unrolled: tuple[int, ...], first: int = 0, guard: str = "") -> str:
     """One kernel's branches over the fan-in: straight-line folds of cp[first..k-1] for the unrolled
     fan-ins, then the generic loop (``stop``: its extra loop condition); ``guard`` prefixes the fold."""
     cases = [f"if (k == {k}u) {{\n    for (; n != 0u; --n, cp += {k}) {{\n"
-             f"        *vo++ = {guard}{_fold(fn, k, first)};\n    }}\n}}" for k in UNROLLED]
+             f"        *vo++ = {guard}{_fold(fn, k, first)};\n    }}\n}}" for k in unrolled]
     cases.append("{\n    for (; n != 0u; --n, cp += k) {\n"
                  f"        acc = {guard}W.v[cp[{first}]];\n"
                  f"        for (j = {first + 1}u; j < k{stop}; ++j) {{\n            acc = {fn}(acc, W.v[cp[j]]);\n        }}\n"
@@ -395,7 +399,7 @@ def _run_cases(fn: str, stop: str, first: int = 0, guard: str = "") -> str:
     return " else ".join(cases)
 
 
-def _upward_kernels(indent: int) -> str:
+def _upward_kernels(indent: int, unrolled: tuple[int, ...]) -> str:
     """The body of the run loop: one branch per (kernel, unrolled fan-in), then the generic left fold
     (a MUL fold stops at a zero accumulator: mul(0, x) = 0 exactly, as in the straight-line kernels).
     The select kernel (a MUL with an indicator child, read first) is ZERO when the indicator is and
@@ -403,8 +407,8 @@ def _upward_kernels(indent: int) -> str:
     so this is the node's left fold bit for bit, one multiplication fewer."""
     zero_stop = " && !ISWHM_IS_ZERO(acc)"
     parts = [f"if (op == {int(op)}u) {{ /* {op.name} */\n"
-             f"{_indent(_run_cases(fn, zero_stop if op == Op.MUL else ''), 4)}\n}}" for op, fn in UPWARD.items()]
-    select = _run_cases(UPWARD[Op.MUL], zero_stop, first=1, guard="ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : ")
+             f"{_indent(_run_cases(fn, zero_stop if op == Op.MUL else '', unrolled), 4)}\n}}" for op, fn in UPWARD.items()]
+    select = _run_cases(UPWARD[Op.MUL], zero_stop, unrolled, first=1, guard="ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : ")
     parts.append(f"if (op == {UP_MUL_SELECT}u) {{ /* MUL with an indicator child (cp[0]) */\n{_indent(select, 4)}\n}}")
     return _indent(" else ".join(parts), indent)
 
@@ -841,7 +845,7 @@ iswhm_word_t iswhm_evaluate(void)
         k = {m}_up_run_k[r];
         n = {m}_up_run_n[r];
         vo = &W.v[{m}_up_run_out[r]];      /* the run stores into consecutive slots */
-{_upward_kernels(8)}
+{_upward_kernels(8, ct.unrolled)}
     }}
     W.f = W.v[{M}_ROOT_V];
 {ct.div_prepare()}    {{

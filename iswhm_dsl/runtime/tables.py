@@ -194,7 +194,14 @@ class Tables:
     @property
     def down(self) -> tuple[int, ...]:
         """The downward schedule: the needed inner nodes reachable from the root, from the root down
-        (stored order reversed). An unreachable node's d is identically ZERO: it is skipped, exactly."""
+        (stored order reversed). An unreachable node's d is identically ZERO: it is skipped, exactly.
+
+        q formats: by level instead (1 + the children's largest, leaves 0), highest first, then kernel
+        (:meth:`down_key`), so nodes of one kernel form longer runs (rover: 51 instead of 71). A node still
+        comes after every parent (a parent's level is higher), so its d is complete when it is read, and
+        q addition is exact
+        (integers mod 2^w), so every d receives the same sum in any order: the words are the contract's.
+        bfp32 and float32 round each addition and keep the contract's order."""
         def make():
             need = self.needs()
             reach = [False] * self.n_nodes
@@ -203,8 +210,25 @@ class Tables:
                 if reach[i]:
                     for c in self.kids(i):
                         reach[c] = True
-            return tuple(i for i in range(self.n_nodes - 1, -1, -1) if self.op[i] >= _ADD and need[i] and reach[i])
+            order = [i for i in range(self.n_nodes - 1, -1, -1) if self.op[i] >= _ADD and need[i] and reach[i]]
+            if self.target.kind == "fixed":
+                level = [0] * self.n_nodes
+                for i, o in enumerate(self.op):
+                    if o >= _ADD:
+                        level[i] = 1 + max(level[c] for c in self.kids(i))
+                pos = {i: k for k, i in enumerate(order)}
+                order.sort(key=lambda i: (-level[i], self.down_key(i), pos[i]))
+            return tuple(order)
         return self._cached("_down", make)
+
+    def down_key(self, i: int) -> tuple:
+        """The downward kernel scheduled node ``i`` runs: (MUL view of fan-in >= 2, fan-in, needed-children
+        positions) or (no, terms, guarded)."""
+        kids, need = self.down_kids(i), self.needs_cached()
+        pos = tuple(j for j, c in enumerate(kids) if need[c])
+        if self.op[i] == _MUL and len(kids) >= 2:
+            return (1, len(kids), pos)
+        return (0, len(pos), self.down_lambda(i) is not None)
 
     def down_terms(self) -> list[list[int]]:
         """Per scheduled node, the positions in its downward view (:meth:`down_kids`) of the children that

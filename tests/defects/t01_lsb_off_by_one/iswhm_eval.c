@@ -250,6 +250,14 @@ iswhm_word_t iswhm_evaluate(void)
                 for (; n != 0u; --n, cp += 4) {
                     *vo++ = iswhm_add(iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
                 }
+            } else if (k == 5u) {
+                for (; n != 0u; --n, cp += 5) {
+                    *vo++ = iswhm_add(iswhm_add(iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]);
+                }
+            } else if (k == 6u) {
+                for (; n != 0u; --n, cp += 6) {
+                    *vo++ = iswhm_add(iswhm_add(iswhm_add(iswhm_add(iswhm_add(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]), W.v[cp[5]]);
+                }
             } else {
                 for (; n != 0u; --n, cp += k) {
                     acc = W.v[cp[0]];
@@ -272,6 +280,14 @@ iswhm_word_t iswhm_evaluate(void)
                 for (; n != 0u; --n, cp += 4) {
                     *vo++ = iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]);
                 }
+            } else if (k == 5u) {
+                for (; n != 0u; --n, cp += 5) {
+                    *vo++ = iswhm_mul(iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]);
+                }
+            } else if (k == 6u) {
+                for (; n != 0u; --n, cp += 6) {
+                    *vo++ = iswhm_mul(iswhm_mul(iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[0]], W.v[cp[1]]), W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]), W.v[cp[5]]);
+                }
             } else {
                 for (; n != 0u; --n, cp += k) {
                     acc = W.v[cp[0]];
@@ -293,6 +309,14 @@ iswhm_word_t iswhm_evaluate(void)
             } else if (k == 4u) {
                 for (; n != 0u; --n, cp += 4) {
                     *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : iswhm_mul(iswhm_mul(W.v[cp[1]], W.v[cp[2]]), W.v[cp[3]]);
+                }
+            } else if (k == 5u) {
+                for (; n != 0u; --n, cp += 5) {
+                    *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[1]], W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]);
+                }
+            } else if (k == 6u) {
+                for (; n != 0u; --n, cp += 6) {
+                    *vo++ = ISWHM_IS_ZERO(W.v[cp[0]]) ? ISWHM_ZERO : iswhm_mul(iswhm_mul(iswhm_mul(iswhm_mul(W.v[cp[1]], W.v[cp[2]]), W.v[cp[3]]), W.v[cp[4]]), W.v[cp[5]]);
                 }
             } else {
                 for (; n != 0u; --n, cp += k) {

@@ -20,7 +20,7 @@
 #define PUMP_ROOT 122u
 #define PUMP_N_DOWN 72u
 #define PUMP_N_UP_RUNS 12u
-#define PUMP_N_DN_RUNS 18u
+#define PUMP_N_DN_RUNS 15u
 #define PUMP_N_CLAMPED 1u
 #define PUMP_N_V 86u
 #define PUMP_N_D 15u
@@ -51,8 +51,8 @@ extern const int8_t pump_clamp[9];
 extern const uint8_t pump_health[3];
 extern const uint8_t pump_clamped[1];
 extern const uint8_t pump_dn_self[72];
-extern const uint16_t pump_dn_run_code[18];
-extern const uint8_t pump_dn_run_n[18];
+extern const uint16_t pump_dn_run_code[15];
+extern const uint8_t pump_dn_run_n[15];
 extern const uint8_t pump_dn_vc[150];
 extern const uint8_t pump_dn_dc[108];
 extern const uint8_t pump_post_d[18];
