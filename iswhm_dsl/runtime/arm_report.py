@@ -267,12 +267,11 @@ class CycleEstimate:
         return self.cycles / CLOCK_HZ * 1e6
 
 
-def trace_cycles(elf: Path, work: Path) -> CycleEstimate:
-    """Executed instructions between the cycle markers, charged by class (see the module docstring)."""
+def trace_pcs(elf: Path, work: Path) -> tuple[list[int], int, int]:
+    """The addresses qemu-arm executed, and the positions of the two cycle markers in that list."""
     log = work / (elf.name + ".trace")
     subprocess.run([QEMU, "-cpu", "ti925t", "-singlestep", "-d", "exec,nochain", "-D", str(log), str(elf)],
                    capture_output=True, timeout=300)
-    insns = disassemble(elf)
     syms = symbols(elf)
     begin, end = syms["iswhm_cycle_begin"], syms["iswhm_cycle_end"]
     pcs = [int(m.group(1), 16) for m in _TRACE.finditer(log.read_text())]
@@ -282,6 +281,14 @@ def trace_cycles(elf: Path, work: Path) -> CycleEstimate:
         stop = pcs.index(end, start)
     except ValueError:
         raise RuntimeError("the cycle markers were not executed (qemu trace incomplete)") from None
+    return pcs, start, stop
+
+
+def trace_cycles(elf: Path, work: Path) -> CycleEstimate:
+    """Executed instructions between the cycle markers, charged by class (see the module docstring)."""
+    pcs, start, stop = trace_pcs(elf, work)
+    insns = disassemble(elf)
+    syms = symbols(elf)
     by_class: dict[str, int] = {}
     total = 0
     count = 0
