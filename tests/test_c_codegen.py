@@ -194,3 +194,58 @@ int main(void)
     ev = sample_evidence(model, 200, seed=5)
     assert run_rows(exe, ev.astype(np.int16).tobytes()).decode().split() == ["200", "0"]
     assert tables.n_health_states == sum(len(model[model.variables[v].name].states) for v in tables.health)
+
+
+@pytest.mark.parametrize("tname", ["q31@30", "bfp32"])
+def test_passes_skipped_on_unchanged_evidence_never_return_stale_results(tmp_path, tname):
+    """iswhm_evaluate / iswhm_differentiate return at once while no observe or unobserve changed a
+    variable. Oracle: a seeded walk of observe / unobserve calls, a third of them repeating the current
+    state; after every call f and every health posterior equal the emulation on the evidence so far."""
+    model, cm, target, tables, tb, layout = generate("rover", tname, tmp_path)
+    src = r'''#include <stdio.h>
+#include <stdint.h>
+#include "iswhm_eval.h"
+#include "%(model)s_tables.h"
+/* stdin: (var, state or -1) int16 pairs; stdout per pair: f, then every health posterior */
+int main(void)
+{
+    int16_t op[2];
+    static iswhm_prob_t post[%(upper)s_N_HEALTH_STATES];
+    iswhm_word_t f;
+    uint32_t n;
+    iswhm_init();
+    while (fread(op, sizeof op, 1, stdin) == 1) {
+        if (op[1] >= 0) {
+            (void)iswhm_observe((uint32_t)op[0], (uint32_t)op[1]);
+        } else {
+            (void)iswhm_unobserve((uint32_t)op[0]);
+        }
+        f = iswhm_evaluate();
+        iswhm_differentiate();
+        n = iswhm_health_posteriors(post);
+        fwrite(&f, sizeof f, 1, stdout);
+        fwrite(post, sizeof post[0], n, stdout);
+    }
+    return 0;
+}
+'''.replace("%(upper)s", tables.model.upper())
+    exe = compile_harness(tmp_path, tables.model, tables.n_vars, src, "walk", ["iswhm_eval.c", f"{tables.model}_tables.c"])
+    rng = np.random.default_rng(11)
+    free = [v for v in range(tables.n_vars) if v not in tables.clamped]
+    ev = np.full(tables.n_vars, -1, dtype=np.int64)
+    ops, rows = [], []
+    for _ in range(400):
+        v = int(rng.choice(free))
+        card = tables.var_slot[v + 1] - tables.var_slot[v]
+        s = int(ev[v]) if rng.random() < 1 / 3 else int(rng.integers(-1, card))
+        ops.append((v, s))
+        ev[v] = s
+        rows.append(ev.copy())
+    raw = run_rows(exe, np.array(ops, dtype=np.int16).tobytes())
+    want = run_batch(cm.circuit, target, np.array(rows), clamps_of(model), tables.floor_raw, served=tables.served_vars)
+    cols = [tables.var_slot[v] + s for v in tables.health for s in range(tables.var_slot[v + 1] - tables.var_slot[v])]
+    rec = np.dtype([("f", want["f"].dtype), ("q", want["posterior"].dtype, (len(cols),))])
+    got = np.frombuffer(raw, dtype=rec)
+    assert len(got) == len(ops) and sum(1 for k in range(1, len(rows)) if (rows[k] == rows[k - 1]).all()) > 50
+    assert got["f"].tobytes() == want["f"].tobytes()
+    assert got["q"].tobytes() == np.ascontiguousarray(want["posterior"][:, cols]).tobytes()

@@ -220,8 +220,10 @@ def print_report(art: Artifacts) -> None:
     print("  table bytes: " + ", ".join(f"{k} {v}" for k, v in s["flash"].items()))
     print("  work buffer: " + ", ".join(f"{k} {v}" for k, v in s["ram"].items()))
     print(f"  telemetry: {art.layout.n_bytes} bytes per cycle")
-    evidences = {"observe all (sampled, seed 0)": arm_report.observe_all_evidence(art.model, 0),
-                 "no evidence": [-1] * t.n_vars}
-    rep = arm_report.report(art.files, t.model, t.n_vars, evidences)
+    sampled = arm_report.observe_all_evidence(art.model, 0)
+    evidences = {"observe all (sampled, seed 0)": sampled, "no evidence": [-1] * t.n_vars,
+                 "observe all, unchanged since the last cycle": sampled}
+    rep = arm_report.report(art.files, t.model, t.n_vars, evidences,
+                            warm=("observe all, unchanged since the last cycle",))
     for line in arm_report.format_report(rep):
         print("  " + line)

@@ -119,12 +119,10 @@ static void harness_exit(int code)
     __asm__ volatile ("svc #0" : : "r"(r0), "r"(r7));
 }
 
-void _start(void)
+static uint32_t reasoning_cycle(void)
 {
     static iswhm_prob_t post[%(model_upper)s_N_HEALTH_STATES];
     uint32_t v, k, n, acc = 0u;
-    iswhm_init();                      /* nothing observed, the flight-rule clamps applied */
-    iswhm_cycle_begin();
     for (v = 0u; v < %(n_vars)du; ++v) {   /* the paper's Listing 1: observe every sensor and command */
         if (evidence[v] >= 0) {
             (void)iswhm_observe(v, (uint32_t)evidence[v]);
@@ -140,6 +138,16 @@ void _start(void)
         acc += (uint32_t)post[k];
     }
     acc += (uint32_t)iswhm_below_floor();
+    return acc;
+}
+
+void _start(void)
+{
+    uint32_t acc;
+    iswhm_init();                      /* nothing observed, the flight-rule clamps applied */
+    %(warm)s
+    iswhm_cycle_begin();
+    acc = reasoning_cycle();
     iswhm_cycle_end();
     iswhm_sink = acc;
     harness_exit((int)(acc & 0x7fu));
@@ -150,8 +158,12 @@ void _start(void)
 
 
 def build_harness(src_dir: Path, model: str, n_vars: int, evidence, thumb: bool, work: Path,
-                  flags: tuple[str, ...]) -> Path:
-    text = HARNESS % {"model": model, "model_upper": model.upper(), "n_vars": n_vars, "evidence": ", ".join(str(int(x)) for x in evidence)}
+                  flags: tuple[str, ...], warm: bool = False) -> Path:
+    """The cycle harness for ``evidence``; ``warm``: one cycle on the same evidence runs first, so the
+    measured one is a cycle whose sensors read as before."""
+    text = HARNESS % {"model": model, "model_upper": model.upper(), "n_vars": n_vars,
+                      "warm": "(void)reasoning_cycle();       /* the previous cycle, on the same evidence */"
+                      if warm else "", "evidence": ", ".join(str(int(x)) for x in evidence)}
     src = work / "cycle_harness.c"
     src.write_text(text)
     elf = work / ("cycle" + (".thumb" if thumb else ".arm") + ".elf")
@@ -324,9 +336,10 @@ def _run(cmd: list[str]) -> None:
 
 # ---- the report ----------------------------------------------------------------------------------
 def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, list[int]],
-           modes: tuple[str, ...] = ("arm", "thumb")) -> dict:
+           modes: tuple[str, ...] = ("arm", "thumb"), warm: tuple[str, ...] = ()) -> dict:
     """Sizes and the cycle estimate for each named evidence set, per instruction set in ``modes``
-    ("arm", "thumb"), as a dict."""
+    ("arm", "thumb"), as a dict; the sets named in ``warm`` are measured on a cycle that follows one on
+    the same evidence (nothing changed)."""
     missing = missing_tools(need_qemu=False)
     if missing:
         return {"available": False, "reason": f"not installed: {', '.join(missing)} (Debian: gcc-arm-none-eabi)"}
@@ -351,7 +364,7 @@ def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, 
             if qemu:
                 entry["cycles"] = {}
                 for label, ev in evidences.items():
-                    elf = build_harness(src, model, n_vars, ev, thumb, work, flags)
+                    elf = build_harness(src, model, n_vars, ev, thumb, work, flags, warm=label in warm)
                     est = trace_cycles(elf, work)
                     entry["cycles"][label] = {"instructions": est.instructions, "cycles": est.cycles,
                                               "microseconds_at_48MHz": round(est.microseconds, 1),

@@ -714,8 +714,8 @@ void iswhm_init(void);
 int iswhm_observe(uint32_t var, uint32_t state);       /* 0, or -1 for a bad index */
 int iswhm_unobserve(uint32_t var);
 void iswhm_unobserve_all(void);                        /* re-applies the flight-rule clamps */
-iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) */
-void iswhm_differentiate(void);                        /* downward pass */
+iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) (at once if nothing changed) */
+void iswhm_differentiate(void);                        /* downward pass (at once if nothing changed) */
 iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state);
 uint32_t iswhm_health_posteriors(iswhm_prob_t *out);  /* every health posterior (<MODEL>_N_HEALTH_STATES) */
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state);  /* P(x, e - X) */
@@ -808,6 +808,9 @@ int iswhm_observe(uint32_t var, uint32_t state)
     if (state >= b - a) {{
         return -1;
     }}
+    if (W.observed[var] == ({obs_type})state) {{
+        return 0;                          /* unchanged: v, d and the posteriors stay valid */
+    }}
     for (s = a; s < b; ++s) {{
         W.v[ISWHM_P + s] = s - a == state ? ISWHM_ONE : ISWHM_ZERO;
     }}
@@ -824,6 +827,9 @@ int iswhm_unobserve(uint32_t var)
     if (var >= {M}_N_VARS) {{
         return -1;
     }}
+    if (W.observed[var] < 0) {{
+        return 0;                          /* already unobserved */
+    }}
     for (s = {m}_var_slot[var]; s < {m}_var_slot[var + 1u]; ++s) {{
         W.v[ISWHM_P + s] = ISWHM_ONE;
     }}
@@ -834,12 +840,17 @@ int iswhm_unobserve(uint32_t var)
     return 0;
 }}
 
+/* Both passes are pure functions of the evidence: after one, until an observe or unobserve changes a
+   variable, the next returns at once (a cycle whose sensors all read as before costs its observe calls). */
 iswhm_word_t iswhm_evaluate(void)
 {{
     const {ctype_for(t.up_child)} *cp = {m}_up_child;
     iswhm_word_t *vo;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
+    if (W.have_v) {{
+        return W.f;
+    }}
     for (r = 0u; r < {M}_N_UP_RUNS; ++r) {{  /* runs of nodes with one op and fan-in, children first */
         op = {m}_up_run_op[r];
         k = {m}_up_run_k[r];
@@ -957,6 +968,9 @@ void iswhm_differentiate(void)
 {{
     iswhm_cursor_t cur;
     uint32_t k, r, n, mk, cnt, code;
+    if (W.have_d) {{
+        return;
+    }}
     if (!W.have_v) {{
         (void)iswhm_evaluate();
     }}
