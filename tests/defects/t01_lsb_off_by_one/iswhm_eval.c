@@ -200,6 +200,9 @@ int iswhm_observe(uint32_t var, uint32_t state)
     if (state >= b - a) {
         return -1;
     }
+    if (W.observed[var] == (int8_t)state) {
+        return 0;                          /* unchanged: v, d and the posteriors stay valid */
+    }
     for (s = a; s < b; ++s) {
         W.v[ISWHM_P + s] = s - a == state ? ISWHM_ONE : ISWHM_ZERO;
     }
@@ -216,6 +219,9 @@ int iswhm_unobserve(uint32_t var)
     if (var >= PUMP_N_VARS) {
         return -1;
     }
+    if (W.observed[var] < 0) {
+        return 0;                          /* already unobserved */
+    }
     for (s = pump_var_slot[var]; s < pump_var_slot[var + 1u]; ++s) {
         W.v[ISWHM_P + s] = ISWHM_ONE;
     }
@@ -226,12 +232,17 @@ int iswhm_unobserve(uint32_t var)
     return 0;
 }
 
+/* Both passes are pure functions of the evidence: after one, until an observe or unobserve changes a
+   variable, the next returns at once (a cycle whose sensors all read as before costs its observe calls). */
 iswhm_word_t iswhm_evaluate(void)
 {
     const uint8_t *cp = pump_up_child;
     iswhm_word_t *vo;
     uint32_t r, j, k, n, op;
     iswhm_word_t acc;
+    if (W.have_v) {
+        return W.f;
+    }
     for (r = 0u; r < PUMP_N_UP_RUNS; ++r) {  /* runs of nodes with one op and fan-in, children first */
         op = pump_up_run_op[r];
         k = pump_up_run_k[r];
@@ -832,6 +843,9 @@ void iswhm_differentiate(void)
 {
     iswhm_cursor_t cur;
     uint32_t k, r, n, mk, cnt, code;
+    if (W.have_d) {
+        return;
+    }
     if (!W.have_v) {
         (void)iswhm_evaluate();
     }

@@ -17,8 +17,8 @@ void iswhm_init(void);
 int iswhm_observe(uint32_t var, uint32_t state);       /* 0, or -1 for a bad index */
 int iswhm_unobserve(uint32_t var);
 void iswhm_unobserve_all(void);                        /* re-applies the flight-rule clamps */
-iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) */
-void iswhm_differentiate(void);                        /* downward pass */
+iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) (at once if nothing changed) */
+void iswhm_differentiate(void);                        /* downward pass (at once if nothing changed) */
 iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state);
 uint32_t iswhm_health_posteriors(iswhm_prob_t *out);  /* every health posterior (<MODEL>_N_HEALTH_STATES) */
 iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state);  /* P(x, e - X) */
