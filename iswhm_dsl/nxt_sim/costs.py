@@ -37,7 +37,7 @@ OP_CYCLES = {
 # rover (2,262 edges) with bench/tables_targets.py: ARM mode at the target's level (arm_report.OPT_LEVEL),
 # qemu-arm trace priced per ARM7TDMI instruction class (docs/tables.md, "Rover figures"). Re-measure when
 # the evaluator changes.
-EDGE_CYCLES = {"q15": 80_426 / 2262, "q31": 83_888 / 2262, "bfp32": 157_771 / 2262, "float32": 270_842 / 2262}
+EDGE_CYCLES = {"q15": 80_447 / 2262, "q31": 83_876 / 2262, "bfp32": 157_882 / 2262, "float32": 270_791 / 2262}
 
 
 @dataclass(frozen=True)

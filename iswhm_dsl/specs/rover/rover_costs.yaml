@@ -58,7 +58,7 @@ tasks:
         body: [{compute_us: 40}]
       - compute_us: 400                  # iswhm_preprocess_data: discretise, averages, min/max
       - compute_us: 15000                # iswhm_reason: evaluate + differentiate (paper: ~15 ms), a budget
-                                         # above the certified bfp32 C's measured worst case, 157,771
+                                         # above the certified bfp32 C's measured worst case, 157,882
                                          # cycles = 3.3 ms (bench/tables_targets.py)
       - resource: ResRoverState          # iswhm_results: publish posteriors
         body: [{compute_us: 20}]
