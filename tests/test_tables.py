@@ -387,3 +387,11 @@ def test_a_flipped_guard_entry_is_refused_with_its_row(rover):
     bad = _flip_row(text, f"{t.model}_dn_vc", row, 1)
     with pytest.raises(c_render.ParseError, match=rf"{t.model}_dn_vc row {row}:"):
         c_render.parse_tables_c(bad, t.var_names, t.var_states)
+
+
+def test_tables_of_another_format_version_are_refused_with_a_regenerate_hint(rover):
+    t = make(rover, "q31@30")
+    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    old = text.replace(c_render.FORMAT, "iswhm-tables/1", 1)
+    with pytest.raises(c_render.ParseError, match=r"iswhm-tables/1 tables, this iswhm reads iswhm-tables/2: regenerate"):
+        c_render.parse_tables_c(old, t.var_names, t.var_states)

@@ -24,7 +24,7 @@ from iswhm_dsl.compile.circuit import Op
 from iswhm_dsl.runtime.tables import (CIRCUIT_ONLY, DERIVED_ARRAYS, DN_GUARD, DOWN_ARRAYS, INIT_ARRAYS, LOOKUP_ARRAYS,
                                      LOOKUP_WORDS, UP_ARRAYS, UP_MUL_SELECT, Tables, ctype_for, same_word)
 
-FORMAT = "iswhm-tables/1"
+FORMAT = "iswhm-tables/2"   # /2: the observe-time lookups (lk_*) and q formats' flag-free dn_dc
 
 
 # ---- targets: small variants -----------------------------------------------------------------------
@@ -1103,6 +1103,10 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
 
     head = _BANNER.search(text)
     if not head:
+        other = re.search(r"/\* \S+: (iswhm-tables/\d+) ", text)
+        if other:
+            raise ParseError(f"line 1: {other.group(1)} tables, this iswhm reads {FORMAT}: regenerate them with "
+                             "`iswhm tables`")
         raise ParseError(f"line 1: not a generated tables file (no '{FORMAT}' banner)")
     model, target_name = head.group(2), head.group(3)
     try:
