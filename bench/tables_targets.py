@@ -2,8 +2,9 @@
 ARM7TDMI cycles of one reasoning cycle, against the paper's 15 ms on the NXT (720,000 cycles at 48 MHz).
 
 Cycles come from the qemu-arm instruction trace of `iswhm tables --report` (docs/tables.md): the
-worst of K forward-sampled "observe all" evidence sets (every CMD and SENSOR observed, as on board)
-and of "no evidence". Needs arm-none-eabi-gcc and qemu-arm.
+median and worst of K forward-sampled "observe all" evidence sets (every CMD and SENSOR observed, as
+on board), "no evidence", and the observe-all worst with one flash wait state for the tables (code in
+RAM; an upper bound). Needs arm-none-eabi-gcc and qemu-arm.
 
 Usage: python bench/tables_targets.py [--samples K] [SPEC]      (default: 8 samples, the bundled rover)
 """
@@ -39,6 +40,7 @@ def measure(spec: str, name: str, eps: Fraction, samples: int) -> dict:
     row["observed_median"] = sorted(observed)[len(observed) // 2]
     row["observed_max"] = max(observed)
     row["none"] = cycles["none"]["cycles"]
+    row["wait_ram_max"] = max(c["one_wait_state"]["code_in_ram"] for k, c in cycles.items() if k != "none")
     row["phases_worst"] = max(cycles.values(), key=lambda c: c["cycles"])["by_phase"]
     return row
 
@@ -58,7 +60,7 @@ def main() -> None:
     print(f"{args.spec}: one reasoning cycle (observe, evaluate, differentiate, posteriors), -mcpu=arm7tdmi -Os, "
           f"ARM mode; goals RAM <= {GOALS['ram']:,} B, flash <= {GOALS['flash']:,} B, <= {GOALS['cycles']:,} cycles")
     head = ("target", "bound", "P(e) floor", "RAM B", "flash B", "cycles observed (median / max)", "no evidence",
-            "vs paper 15 ms")
+            "max, 1 wait state, code in RAM", "vs paper 15 ms")
     rows = []
     for name, eps in TARGETS:
         r = measure(args.spec, name, eps, args.samples)
@@ -67,7 +69,7 @@ def main() -> None:
                      "none" if r["floor"] is None else f"{r['floor']:.3g}", _mark(r["ram"], GOALS["ram"]),
                      _mark(r["flash"], GOALS["flash"]),
                      f"{r['observed_median']:,} / {_mark(r['observed_max'], GOALS['cycles'])}",
-                     _mark(r["none"], GOALS["cycles"]), f"{PAPER_CYCLES / worst:.1f}x faster"))
+                     _mark(r["none"], GOALS["cycles"]), f"<= {r['wait_ram_max']:,}", f"{PAPER_CYCLES / worst:.1f}x faster"))
         print(f"  {r['target']}: worst-case phases {r['phases_worst']}", flush=True)
     widths = [max(len(str(x)) for x in col) for col in zip(head, *rows)]
     for line in (head, *rows):

@@ -82,6 +82,11 @@ def test_report_sizes_and_cycles(pump, target):
         assert c["instructions"] > t.n_nodes                                 # at least one instruction per node
         assert c["instructions"] <= c["cycles"] <= 7 * c["instructions"]
         assert sum(c["by_class"].values()) == c["cycles"]
+        if mode == "arm":                        # one flash wait state: loads, then fetches too, cost more
+            w = c["one_wait_state"]
+            assert c["cycles"] < w["code_in_ram"] < w["code_in_flash"] == w["code_in_ram"] + c["instructions"]
+        else:
+            assert "one_wait_state" not in c
     lines = arm_report.format_report(rep)
     assert any("cycle [observe all]" in x for x in lines)
     assert rep["cflags"].endswith("-O2" if target.startswith("q") else "-Os")       # the target's level

@@ -279,6 +279,15 @@ class CycleEstimate:
         return self.cycles / CLOCK_HZ * 1e6
 
 
+def one_wait_state(est: CycleEstimate) -> dict[str, int]:
+    """Upper bounds on the cycle with one flash wait state (the NXT's AT91SAM7 at 48 MHz reads its flash
+    in two cycles, without a cache): the tables are in flash, so every single LDR/LDRH/LDRB is charged
+    one more cycle (those of v[] and the stack, in RAM, too: the trace has no data addresses); code
+    run from flash also pays one per executed ARM instruction fetch; code copied to RAM does not."""
+    loads = est.by_class.get("ldr", 0) // COSTS["ldr"]
+    return {"code_in_ram": est.cycles + loads, "code_in_flash": est.cycles + loads + est.instructions}
+
+
 def trace_pcs(elf: Path, work: Path) -> tuple[list[int], int, int]:
     """The addresses qemu-arm executed, and the positions of the two cycle markers in that list."""
     log = work / (elf.name + ".trace")
@@ -369,6 +378,8 @@ def report(files: dict[str, str], model: str, n_vars: int, evidences: dict[str, 
                     entry["cycles"][label] = {"instructions": est.instructions, "cycles": est.cycles,
                                               "microseconds_at_48MHz": round(est.microseconds, 1),
                                               "by_class": est.by_class, "by_phase": est.by_phase}
+                    if not thumb:                  # (Thumb fetches two instructions a flash read)
+                        entry["cycles"][label]["one_wait_state"] = one_wait_state(est)
             out["modes"][mode] = entry
         return out
 
@@ -386,13 +397,17 @@ def format_report(rep: dict) -> list[str]:
                          f"cycles = {c['microseconds_at_48MHz']} us at 48 MHz")
             if c.get("by_phase"):
                 lines.append("           phases: " + ", ".join(f"{k} {v}" for k, v in c["by_phase"].items()))
+            if c.get("one_wait_state"):
+                w = c["one_wait_state"]
+                lines.append(f"           one flash wait state (NXT at 48 MHz), at most: {w['code_in_ram']} with the "
+                             f"code in RAM, {w['code_in_flash']} run from flash")
     if rep.get("cycles_reason"):
         lines.append(f"  cycles: skipped ({rep['cycles_reason']})")
     return lines
 
 
-__all__ = ["COSTS", "CycleEstimate", "classify", "format_report", "missing_tools", "observe_all_evidence", "report",
-           "trace_cycles"]
+__all__ = ["COSTS", "CycleEstimate", "classify", "format_report", "missing_tools", "observe_all_evidence",
+           "one_wait_state", "report", "trace_cycles"]
 
 
 
