@@ -65,9 +65,10 @@ def test_clean_tables_verify(copy, capsys):
     assert [c["check"] for c in cert["checks"]][:4] == ["model", "kinds", "structure", "equivalence"]
 
 
-def flip_param_bit(path: Path, row: int = 3, bit: int = 0) -> int:
+def flip_word_bit(path: Path, row: int = 3, bit: int = 0, array: str = "param") -> int:
+    """Flip one bit of row ``row`` of a q-format word array (``<model>_<array>``) in a tables file."""
     text = path.read_text()
-    start = text.index("_param[")
+    start = text.index(f"_{array}[")
     body = text.index("{", start) + 1
     nums = list(re.finditer(r"(\d+)u", text[body:]))
     m = nums[row]
@@ -80,7 +81,7 @@ def flip_param_bit(path: Path, row: int = 3, bit: int = 0) -> int:
 
 def test_one_bit_in_a_table_constant_is_refused(copy, capsys):
     spec, d = copy
-    flip_param_bit(d / "pump_tables.c", row=3, bit=0)
+    flip_word_bit(d / "pump_tables.c", row=3, bit=0)
     status, found = verify_tables(spec, d, capsys)
     assert status == 1
     assert {"ISW704", "ISW707", "ISW708"} <= codes(found)
@@ -202,13 +203,7 @@ def test_one_bit_in_a_lookup_word_is_refused_with_its_row(copy, capsys):
     """The observe-time lookup words are derived from the parameters: one changed bit is a table row that
     differs from the certified circuit, named with its row and line."""
     spec, d = copy
-    path = d / "pump_tables.c"
-    text = path.read_text()
-    start = text.index("_lk_val[")
-    body = text.index("{", start) + 1
-    m = list(re.finditer(r"(\d+)u", text[body:]))[1]
-    a, b = body + m.start(), body + m.end()
-    path.write_text(text[:a] + f"{int(m.group(1)) ^ 4}u" + text[b:])
+    flip_word_bit(d / "pump_tables.c", row=1, bit=2, array="lk_val")
     status, found = verify_tables(spec, d, capsys)
     assert status == 1
     row = [f for f in found if f["code"] == "ISW707"][0]

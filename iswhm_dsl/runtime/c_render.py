@@ -431,16 +431,19 @@ def _term(mask: int, value: str) -> str:
     return f"if ((mk & {mask}u) != 0u) {{\n    e = *ep++;\n    t = {value};\n    ISWHM_PUT(e, t);\n}}"
 
 
+def _loads(k: int) -> str:
+    """A MUL kernel's loads of its view's k children: x0 = W.v[vp[0]]; ..."""
+    return "".join(f"x{j} = W.v[vp[{j}]];\n" for j in range(k))
+
+
 # A zero child needs no special path: other_j is formed by the contract's own folds whatever the values, a
 # zero factor makes it ZERO exactly (mul(x, 0) = mul(0, x) = 0 in every target) and a ZERO term leaves its
 # d slot as it was (add(d, 0) = d; a first term stores ZERO into a slot that holds ZERO).
-_MUL3 = ("/* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 */\n"
-         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\n"
+_MUL3 = ("/* suf_0 = v1*v2, other_1 = pre_1*suf_1 = v0*v2, pre_2 = v0*v1 */\n" + _loads(3)
          + _term(1, "iswhm_mul(di, iswhm_mul(x1, x2))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, x2))")
          + "\n" + _term(4, "iswhm_mul(di, iswhm_mul(x0, x1))"))
 _MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; other_1 = v0*suf_1, other_2 = pre_2*v3\n"
-         "   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */\n"
-         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\nx3 = W.v[vp[3]];\n"
+         "   (suf_1 only when child 0 or 1 needs a term, pre_2 only when child 2 or 3 does) */\n" + _loads(4) +
          "if ((mk & 3u) != 0u) {\n    q = iswhm_mul(x2, x3);\n"
          + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, q))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, q))"), 4)
          + "\n}\nif ((mk & 12u) != 0u) {\n    p = iswhm_mul(x0, x1);\n"
@@ -449,8 +452,7 @@ _MUL4 = ("/* pre_2 = v0*v1, pre_3 = pre_2*v2, suf_1 = v2*v3, suf_0 = v1*suf_1; o
 
 _MUL5 = ("/* suf_2 = v3*v4, suf_1 = v2*suf_2, suf_0 = v1*suf_1; pre_2 = v0*v1, pre_3 = pre_2*v2, pre_4 = pre_3*v3;\n"
          "   other_1 = v0*suf_1, other_2 = pre_2*suf_2, other_3 = pre_3*v4 (suffixes only down to the first child\n"
-         "   with a term, prefixes only up to the last) */\n"
-         "x0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\nx2 = W.v[vp[2]];\nx3 = W.v[vp[3]];\nx4 = W.v[vp[4]];\n"
+         "   with a term, prefixes only up to the last) */\n" + _loads(5) +
          "q = ISWHM_ZERO;                    /* set below whenever child 0, 1 or 2 has a term (the only readers) */\n"
          "if ((mk & 7u) != 0u) {\n    q = iswhm_mul(x3, x4);\n    if ((mk & 3u) != 0u) {\n        r = iswhm_mul(x2, q);\n"
          + _indent(_term(1, "iswhm_mul(di, iswhm_mul(x1, r))") + "\n" + _term(2, "iswhm_mul(di, iswhm_mul(x0, r))"), 8)
@@ -489,7 +491,7 @@ DOWNWARD = {   # in dispatch order: a run takes the first kernel whose condition
                        "e = ep[2];\nISWHM_PUT(e, di);"),
     "add": DownKernel("(code & 0x80u) == 0u", "n", None, "j, e", "", _ADD_BODY),
     "mul2": DownKernel("n == 2u", "mk", "3u", "e", "x0, x1, t",
-                       "/* other_0 = v[c1], other_1 = v[c0] */\nx0 = W.v[vp[0]];\nx1 = W.v[vp[1]];\n"
+                       "/* other_0 = v[c1], other_1 = v[c0] */\n" + _loads(2)
                        + _term(1, "iswhm_mul(di, x1)") + "\n" + _term(2, "iswhm_mul(di, x0)")),
     "mul3": DownKernel("n == 3u", "mk", "4u", "e", "x0, x1, x2, t", _MUL3),
     "mul4": DownKernel("n == 4u", "mk", "5u", "e", "x0, x1, x2, x3, p, q, t", _MUL4),
@@ -590,7 +592,7 @@ def _put_macro(t: Tables) -> str:
     first; q formats: the d slot). The slot is ZERO until its first term, so adding is always exact; where
     add is a call (bfp32, float32) the first term is stored instead (add(ZERO, t) = t bit for bit), where
     it is one instruction (q formats) the test would cost more than it saves, and the entry has no flag."""
-    if t.target.kind == "fixed":
+    if t.exact_add:
         return "#define ISWHM_PUT(e, t) (W.d[(e)] = iswhm_add(W.d[(e)], (t)))\n"
     return ("#define ISWHM_PUT(e, t) \\\n    do { \\\n        if (((e) & 1u) != 0u) { \\\n"
             "            W.d[(e) >> 1] = (t); \\\n        } else { \\\n"
@@ -1144,8 +1146,6 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
         raise ParseError(f"missing a schedule ({', '.join(model + '_' + k for k in DERIVED_ARRAYS)} and the "
                          "derivatives= line)")
     n = len(arrays["op"])
-    if not arrays["param"] and "param" in arrays and all(o != 1 for o in arrays["op"]):
-        arrays["param"] = []
     t = Tables(model, target, tuple(arrays["op"]), tuple(arrays["ofs"]), tuple(arrays["child"]),
                tuple(arrays["arg"]), tuple(arrays["param"]), tuple(arrays["slot_node"]),
                tuple(arrays["var_slot"]), tuple(arrays["clamp"]), tuple(arrays["health"]), n - 1,

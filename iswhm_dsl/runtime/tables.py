@@ -153,6 +153,12 @@ class Tables:
         return len(self.clamp)
 
     @property
+    def exact_add(self) -> bool:
+        """The target's add is exact (q formats: integers mod 2^w), so d sums do not depend on the order
+        of their terms: the downward schedule may be reordered and a first term needs no flag."""
+        return self.target.kind == "fixed"
+
+    @property
     def n_health_states(self) -> int:
         """Posteriors iswhm_health_posteriors writes: the states of every health variable."""
         return sum(self.var_slot[v + 1] - self.var_slot[v] for v in self.health)
@@ -211,15 +217,23 @@ class Tables:
                     for c in self.kids(i):
                         reach[c] = True
             order = [i for i in range(self.n_nodes - 1, -1, -1) if self.op[i] >= _ADD and need[i] and reach[i]]
-            if self.target.kind == "fixed":
-                level = [0] * self.n_nodes
-                for i, o in enumerate(self.op):
-                    if o >= _ADD:
-                        level[i] = 1 + max(level[c] for c in self.kids(i))
+            if self.exact_add:
+                level = self.levels(lookups_as_leaves=False)
                 pos = {i: k for k, i in enumerate(order)}
                 order.sort(key=lambda i: (-level[i], self.down_key(i), pos[i]))
             return tuple(order)
         return self._cached("_down", make)
+
+    def levels(self, lookups_as_leaves: bool) -> list[int]:
+        """Per node 1 + its children's largest level, leaves 0 (and the :meth:`local_var` nodes, which the
+        upward pass does not compute, when ``lookups_as_leaves``): a parent's level is above every
+        child's it is computed from."""
+        local = self.local_var() if lookups_as_leaves else None
+        level = [0] * self.n_nodes
+        for i, o in enumerate(self.op):
+            if o >= _ADD and (local is None or local[i] < 0):
+                level[i] = 1 + max(level[c] for c in self.kids(i))
+        return level
 
     def down_key(self, i: int) -> tuple:
         """The downward kernel scheduled node ``i`` runs: (MUL view of fan-in >= 2, fan-in, needed-children
@@ -295,10 +309,7 @@ class Tables:
         bit for bit."""
         def make():
             local = self.local_var()
-            level = [0] * self.n_nodes
-            for i, o in enumerate(self.op):
-                if o >= _ADD and local[i] < 0:
-                    level[i] = 1 + max(level[c] for c in self.kids(i))
+            level = self.levels(lookups_as_leaves=True)
             keep = self.v_persistent()
             key = {i: (level[i], self.up_kernel(i), len(self.kids(i)), i not in keep)
                    for i in range(self.n_nodes) if self.op[i] >= _ADD and local[i] < 0}
@@ -399,9 +410,11 @@ class Tables:
         def make():
             local, vs = self.local_var(), self.v_layout().slot
             lk = self.lookups()
+            per_var = [0] * self.n_vars
+            for i in lk:
+                per_var[local[i]] += 1
             ofs, vofs, vals, none = [0], [0], [], []
-            for v in range(self.n_vars):
-                m = sum(1 for i in lk if local[i] == v)
+            for v, m in enumerate(per_var):
                 ofs.append(ofs[-1] + m)
                 card = self.var_slot[v + 1] - self.var_slot[v]
                 if m:
@@ -413,10 +426,11 @@ class Tables:
                     "lk_val": tuple(vals), "lk_none": tuple(none)}
         return self._cached("_lookup_schedule", make)
 
-    def v_persistent(self) -> set[int]:
+    def v_persistent(self) -> frozenset[int]:
         """Inner values that must survive the upward pass: the root and those the downward pass reads."""
-        return {self.root} | {c for i, pos in zip(self.down, self.down_terms())
-                              for j, c in enumerate(self.down_kids(i)) if self.down_reads(i, pos, j)}
+        return self._cached("_v_persistent", lambda: frozenset(
+            {self.root} | {c for i, pos in zip(self.down, self.down_terms())
+                           for j, c in enumerate(self.down_kids(i)) if self.down_reads(i, pos, j)}))
 
     def v_layout(self) -> VLayout:
         """v slots (work_buffer.v_layout): persistent for :meth:`v_persistent`, shared by liveness for
@@ -479,7 +493,6 @@ class Tables:
         never-written ZERO word)."""
         def make():
             vs, dl, unread = self.v_layout().slot, self.d_layout(), self.unread_slot()
-            exact_add = self.target.kind == "fixed"   # dn_dc: no first-term flag where adding is exact
             self_slot, code, vc, dc = [], [], [], []
             for i, pos, first in zip(self.down, self.down_terms(), dl.first):
                 kids, g = self.down_kids(i), self.down_guard(i)
@@ -493,7 +506,7 @@ class Tables:
                     vc.append(vs[g])
                 else:
                     code.append(len(pos))
-                dc.extend(dl.slot[kids[j]] if exact_add else dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
+                dc.extend(dl.slot[kids[j]] if self.exact_add else dl.slot[kids[j]] << 1 | int(f) for j, f in zip(pos, first))
             vc.append(unread)            # never read: the run loops' pointer, one past a guard, stays in the array
             runs: list[list[int]] = []
             for c in code:
