@@ -20,7 +20,7 @@ from pathlib import Path
 from iswhm_dsl.bundled import ROVER_SPEC
 from iswhm_dsl.commands.tables import build_artifacts, resolve_target, telemetry_bits_of
 from iswhm_dsl.loader import load
-from iswhm_dsl.runtime import arm_report
+from iswhm_dsl.codegen import arm_report
 
 _FUNC = re.compile(r"^(?:static\s+)?(?:inline\s+)?[\w ]*?\**\b(iswhm_\w+)\(", re.M)
 

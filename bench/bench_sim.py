@@ -9,11 +9,11 @@ import argparse
 import time
 from pathlib import Path
 
-from iswhm_dsl.nxt_sim.costs import load_costs
-from iswhm_dsl.nxt_sim.faults import Fault, FaultSet
-from iswhm_dsl.nxt_sim.oil import load
-from iswhm_dsl.nxt_sim.schedule import simulate
-from iswhm_dsl.nxt_sim.world import RoverWorld
+from iswhm_dsl.nxt_sim.osek.costs import load_costs
+from iswhm_dsl.nxt_sim.rover.faults import Fault, FaultSet
+from iswhm_dsl.nxt_sim.osek.oil import load
+from iswhm_dsl.nxt_sim.osek.schedule import simulate
+from iswhm_dsl.nxt_sim.rover.world import RoverWorld
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -113,12 +113,12 @@ def run_peer(py, peer, req, timeout):
 
 
 def bench_network(name, args, py, notes):
-    from iswhm_dsl.compile.api import compile_model
+    from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.loader import dumps, load
-    from iswhm_dsl.runtime import host_c
+    from iswhm_dsl.infer import host_c
 
     sys.path.insert(0, str(ROOT / "tests"))
-    from conftest import pgmpy_models_dir
+    from oracles.networks import pgmpy_models_dir
 
     row = {"network": name}
     path = pgmpy_models_dir() / f"{name}.bif.gz"

@@ -12,8 +12,8 @@ import numpy as np
 
 from iswhm_dsl.compile.compiler import compile_circuit
 from iswhm_dsl.loader import load
-from iswhm_dsl.runtime.fixedpoint import clamps_of, run_batch
-from iswhm_dsl.runtime.targets import get_target
+from iswhm_dsl.tables.emulate import clamps_of, run_batch
+from iswhm_dsl.targets.base import get_target
 
 
 def default_specs() -> list[str]:

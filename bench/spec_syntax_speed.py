@@ -13,7 +13,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-from conftest import pgmpy_models_dir  # noqa: E402
+from oracles.networks import pgmpy_models_dir  # noqa: E402
 from iswhm_dsl import loader  # noqa: E402
 from iswhm_dsl.grammar import lark_spec, yaml_spec  # noqa: E402
 from iswhm_dsl.grammar.elaborate import elaborate  # noqa: E402

@@ -16,7 +16,7 @@ from fractions import Fraction
 from iswhm_dsl.bundled import ROVER_SPEC
 from iswhm_dsl.commands.tables import build_artifacts, resolve_target, telemetry_bits_of
 from iswhm_dsl.loader import load
-from iswhm_dsl.runtime import arm_report
+from iswhm_dsl.codegen import arm_report
 
 PAPER_CYCLES = 15_000 * 48            # 15 ms a cycle on the NXT's 48 MHz ARM7 (the paper, section 5)
 GOALS = {"ram": 8 * 1024, "flash": 32 * 1024, "cycles": 72_000}

@@ -1,40 +1,12 @@
-"""Shared test fixtures: paths to bundled specs and to the networks pgmpy ships."""
+"""Shared fixtures. Test helpers and oracles live in ``tests/oracles/`` (imported as ``oracles.*``:
+pytest puts this directory on ``sys.path``); data files live in ``tests/fixtures/``."""
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SPECS = ROOT / "specs"
-
-
-def pgmpy_models_dir() -> Path | None:
-    try:
-        import pgmpy
-    except ImportError:
-        return None
-    path = Path(os.path.dirname(pgmpy.__file__)) / "utils" / "example_models"
-    return path if path.is_dir() else None
-
-
-def pgmpy_network(name: str) -> Path:
-    """Path of ``<name>.bif.gz`` in pgmpy's example models (skips the test when pgmpy is absent)."""
-    d = pgmpy_models_dir()
-    if d is None:
-        pytest.skip("pgmpy is not installed (pip install '.[test]')")
-    path = d / f"{name}.bif.gz"
-    if not path.exists():
-        pytest.skip(f"pgmpy ships no {name}.bif.gz")
-    return path
-
-
-def pgmpy_bif_networks() -> list[str]:
-    d = pgmpy_models_dir()
-    if d is None:
-        return []
-    return sorted(p.name[: -len(".bif.gz")] for p in d.glob("*.bif.gz"))
+from oracles.networks import SPECS
 
 
 @pytest.fixture

@@ -75,8 +75,8 @@ def check_writable(path: str) -> None:
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.nxt_sim.campaign import plan_campaign, run_campaign
-    from iswhm_dsl.nxt_sim.campaign_draw import parse_mix
-    from iswhm_dsl.nxt_sim.campaign_progress import Progress
+    from iswhm_dsl.nxt_sim.campaign.draw import parse_mix
+    from iswhm_dsl.nxt_sim.campaign.progress import Progress
 
     noise = parse_range(args.noise, "--noise") if args.noise else None
     if args.output:

@@ -100,7 +100,7 @@ def run_scenarios(directory: Path, target: str) -> int:
     import time
 
     from iswhm_dsl.errors import IswhmError
-    from iswhm_dsl.nxt_sim.scenario import load_scenario, prepare, run_scenario, scenario_files
+    from iswhm_dsl.nxt_sim.rover.scenario import load_scenario, prepare, run_scenario, scenario_files
 
     outcomes, failed, scenarios = [], 0, []
     for path in scenario_files(directory):

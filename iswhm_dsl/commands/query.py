@@ -104,7 +104,7 @@ def render_table(cm, result) -> str:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from iswhm_dsl.compile.api import CompiledModel, compile_model
+    from iswhm_dsl.infer.query import CompiledModel, compile_model
     from iswhm_dsl.loader import load
 
     evidence = parse_evidence(args.evidence)

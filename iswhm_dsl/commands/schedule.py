@@ -24,9 +24,9 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     from iswhm_dsl.errors import IswhmError
-    from iswhm_dsl.nxt_sim.costs import load_costs
-    from iswhm_dsl.nxt_sim.oil import load
-    from iswhm_dsl.nxt_sim.schedule import format_table, simulate
+    from iswhm_dsl.nxt_sim.osek.costs import load_costs
+    from iswhm_dsl.nxt_sim.osek.oil import load
+    from iswhm_dsl.nxt_sim.osek.schedule import format_table, simulate
 
     if not 0 < args.duration <= 3_600_000:
         raise IswhmError.at("E010", f"--duration {args.duration:g} ms must be in (0, 3600000]")

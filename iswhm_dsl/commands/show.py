@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.loader import load
-    from iswhm_dsl.report.dot import to_dot
-    from iswhm_dsl.report.model_table import variable_table
+    from iswhm_dsl.describe.dot import to_dot
+    from iswhm_dsl.describe.model_table import variable_table
 
     model = load(args.spec)
     dot = to_dot(model) if args.dot else None

@@ -28,8 +28,8 @@ def run(args: argparse.Namespace) -> int:
     import time
 
     from iswhm_dsl.io import atomic_write_dir
-    from iswhm_dsl.nxt_sim import outputs
-    from iswhm_dsl.nxt_sim.scenario import load_scenario, simulate
+    from iswhm_dsl.nxt_sim.rover import outputs
+    from iswhm_dsl.nxt_sim.rover.scenario import load_scenario, simulate
 
     scenario = load_scenario(args.scenario)
     t0 = time.perf_counter()

@@ -16,7 +16,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import json
 
-    from iswhm_dsl.compile.api import compile_model
+    from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.loader import load
 
     cm = compile_model(load(args.spec), heuristic=args.heuristic, max_edges=args.max_edges)

@@ -83,7 +83,7 @@ class Artifacts:
 
 def resolve_target(name: str, bits: int | None):
     from iswhm_dsl.errors import IswhmError
-    from iswhm_dsl.runtime.targets import FixedTarget, get_target
+    from iswhm_dsl.targets.base import FixedTarget, get_target
 
     try:
         target = get_target(name)
@@ -107,7 +107,7 @@ def health_of(model) -> list[int]:
 
 def telemetry_bits_of(model, option: int | None) -> int:
     """--telemetry-bits, else the spec's ``telemetry_bits`` (checked to 1..16 by the elaborator), else 8."""
-    from iswhm_dsl.runtime.telemetry import DEFAULT_BITS
+    from iswhm_dsl.codegen.telemetry import DEFAULT_BITS
 
     if option is not None:
         return option
@@ -120,11 +120,11 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     """Compile, verify, bound and render (nothing is written). ``widest_safe``: a q target given without
     its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
     from iswhm_dsl.compile import serialize
-    from iswhm_dsl.compile.api import compile_model
-    from iswhm_dsl.runtime import c_render, certificate, telemetry
-    from iswhm_dsl.runtime.fixedpoint import clamps_of
-    from iswhm_dsl.runtime.tables import build_tables
-    from iswhm_dsl.verify import bounds
+    from iswhm_dsl.infer.query import compile_model
+    from iswhm_dsl.codegen import c_render, certificate, telemetry
+    from iswhm_dsl.tables.emulate import clamps_of
+    from iswhm_dsl.tables.layout import build_tables
+    from iswhm_dsl.verify.analysis import bounds
     from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions, default_pipeline
 
     circuit_json = serialize.to_json(compile_model(model).circuit)
@@ -144,7 +144,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     files = c_render.render_all(tables, meta)
     layout = telemetry.layout_for(tables, telemetry_bits)
     files.update(telemetry.render_c(layout, tables.model, c_render.banner("iswhm_telemetry", meta)))
-    from iswhm_dsl.runtime import preprocess, preprocess_c  # the spec's evidence preprocessing, beside the tables
+    from iswhm_dsl.codegen import preprocess, preprocess_c  # the spec's evidence preprocessing, beside the tables
 
     pp_plan = preprocess.plan_of(model)
     if pp_plan.vars:
@@ -212,7 +212,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def print_report(art: Artifacts) -> None:
-    from iswhm_dsl.runtime import arm_report
+    from iswhm_dsl.codegen import arm_report
 
     t = art.tables
     s = t.sizes()

@@ -38,7 +38,7 @@ MAX_MATCH_WORK = 4_000_000  # rows x keys (keyed CPTs) or rows x comparisons (ru
 
 TOP_KEYS = frozenset({"iswhm", "model", "description", "tolerance", "telemetry_bits", "import", "modules",
                       "variables", "instances", "rules"})
-TELEMETRY_BITS = range(1, 17)      # bits per health posterior in the telemetry packet (runtime/telemetry.py)
+TELEMETRY_BITS = range(1, 17)      # bits per health posterior in the telemetry packet (codegen/telemetry.py)
 VAR_KEYS = frozenset({"kind", "description", "states", "parents", "prior", "cpt", "function", "sensor",
                       "instance", "clamp", "deterministic",
                       "evidence"})  # evidence mapping: iswhm_dsl/grammar/evidence.py

@@ -25,8 +25,8 @@ from iswhm_dsl.verify.findings import Finding, Location, Rule, sort_key
 
 # Checks that live in modules written later; "module:Class". Missing modules are skipped.
 OPTIONAL_CHECKS: tuple[str, ...] = (
-    "iswhm_dsl.verify.bounds:BoundsCheck",
-    "iswhm_dsl.verify.tables_check:TablesCheck",
+    "iswhm_dsl.verify.analysis.bounds:BoundsCheck",
+    "iswhm_dsl.verify.checks.tables:TablesCheck",
 )
 
 CORE_CHECKS: tuple[str, ...] = (
@@ -191,9 +191,9 @@ class VerifyContext:
 def _compile(model: Model):
     """The compiler's circuit for a model (through the public API when it exists)."""
     try:
-        from iswhm_dsl.compile.api import compile_model
+        from iswhm_dsl.infer.query import compile_model
     except ModuleNotFoundError as exc:
-        if exc.name != "iswhm_dsl.compile.api":
+        if exc.name != "iswhm_dsl.infer.query":
             raise
         from iswhm_dsl.compile.compiler import compile_circuit
 

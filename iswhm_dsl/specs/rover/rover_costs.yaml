@@ -1,6 +1,6 @@
 # Execution costs of the rover task set (specs/rover/rover.oil) for `iswhm schedule`.
 # Worst-case times on the NXT's 48 MHz ARM7TDMI; see docs/simulator.md ("Cost model") for how they
-# are estimated. They are the costs the software load (nxt_sim/software.py) charges per job in the
+# are estimated. They are the costs the software load (nxt_sim/rover/software.py) charges per job in the
 # nominal case (one queued message per TaskComm run), so the bounds also hold for that load.
 # A `resource:` block is a critical section (GetResource ... ReleaseResource); its length feeds
 # the ceiling-protocol blocking of the response-time analysis.

@@ -29,7 +29,7 @@ import itertools
 import numpy as np
 
 from iswhm_dsl.model import Kind
-from iswhm_dsl.verify import field
+from iswhm_dsl.verify.analysis import field
 from iswhm_dsl.verify.findings import Finding, Location, Rule
 from iswhm_dsl.verify.pipeline import Check, SkipCheck, VerifyContext
 

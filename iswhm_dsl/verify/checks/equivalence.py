@@ -5,7 +5,7 @@ statement that matters at run time (same P(e) for every evidence). *Theta mode*:
 PARAM node stands for alone is a symbol too, which also catches a PARAM labelled with the wrong
 entry. Method: exact sympy expansion when the joint has at most ``max_joint`` instantiations, else
 Schwartz-Zippel identity testing over GF(2^61 - 1) against an independent variable-elimination
-evaluator (:mod:`iswhm_dsl.verify.field_ve`); k trials per mode, error probability <= (d/p)^k with d
+evaluator (:mod:`iswhm_dsl.verify.analysis.field_ve`); k trials per mode, error probability <= (d/p)^k with d
 the larger of the two polynomials' total degrees (2n for theta mode, n for value mode; a circuit's
 degree bound is computed from its nodes).
 """
@@ -15,7 +15,7 @@ import random
 
 import numpy as np
 
-from iswhm_dsl.verify import field, field_ve, polynomial
+from iswhm_dsl.verify.analysis import field, field_ve, polynomial
 from iswhm_dsl.verify.findings import Finding, Location, Rule
 from iswhm_dsl.verify.pipeline import Check, VerifyContext
 

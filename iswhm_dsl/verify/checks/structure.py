@@ -183,7 +183,7 @@ def _rows_possible(c, model, rows: list[tuple[int, int]]) -> dict[tuple[int, int
     trusted here only together with the equivalence check, which proves it computes the network
     polynomial.
     """
-    from iswhm_dsl.verify import field
+    from iswhm_dsl.verify.analysis import field
 
     if not rows:
         return {}

@@ -1,0 +1,181 @@
+"""The random part of a campaign: what run i injects, drawn from its own RNG keyed by (seed, i).
+
+Run i's generator is ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))``, the i-th
+child that ``SeedSequence(seed).spawn(n)`` would give for any n > i; so a run's draw depends on
+the campaign seed and its index only, never on the number of runs, the parallelism or the order in
+which runs finish. Every run consumes the same eight variates in the same order (kind, side, axis,
+onset, severity, duration, noise, world seed), whatever the kind drawn. docs/campaigns.md gives
+the distribution.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from iswhm_dsl.errors import IswhmError
+from iswhm_dsl.nxt_sim.rover.fault_classes import FAULT_HEALTH, NOMINAL, expected_class
+from iswhm_dsl.nxt_sim.rover.faults import Fault
+
+# The default mix: nominal runs and the fault kinds a scenario spec covers, as integer weights.
+SCENARIO_MIX = (("none", 2), ("motor_blocked", 1), ("tread_stuck", 1), ("acc_noisy", 1),
+                ("touch_spurious", 1), ("deadband_overlap", 1), ("fs_fault", 1))
+# Every fault kind faults.py knows (the three no scenario covers included).
+ALL_MIX = (("none", 3),) + tuple((k, 1) for k in FAULT_HEALTH)
+MIXES = {"scenarios": SCENARIO_MIX, "all": ALL_MIX}
+
+# Severity ranges per kind (uniform); kinds without a graded severity use 1.0.
+SEVERITY = {"motor_blocked": (0.6, 1.0),  # >= 0.6 stalls the motor (faults.py)
+            "tread_stuck": (0.5, 1.0), "acc_noisy": (0.5, 1.0), "fs_fault": (0.5, 1.0),
+            "ultrasonic_invalid": (0.5, 1.0), "battery_weak": (0.5, 1.0)}
+# touch_spurious lasts this long (uniform, whole ms; other faults stay): at least the control task's
+# 20 ms period (rover.oil), so the control software surely sees the pulse and acts on it; a shorter
+# pulse can fall between its reads, and then the software does nothing wrong to diagnose.
+TOUCH_PULSE_MS = (20, 45)
+SETTLE_MS = 1000  # earliest onset after the drive command: the speed has settled
+END_MARGIN_MS = 200  # the detection deadline falls this long before the drive stops (or the run ends)
+NOISE = (0.5, 1.5)  # sensor-noise scale (uniform) on the sonar, accelerometer and battery noise
+SEED_BOUND = 2**63
+
+
+@dataclass(frozen=True)
+class DrawConfig:
+    """The distribution of one campaign's runs."""
+
+    mix: tuple[tuple[str, int], ...] = SCENARIO_MIX
+    onset_ms: tuple[int, int] = (0, 0)  # inclusive window, from :func:`onset_window`
+    noise: tuple[float, float] = NOISE
+    severity: dict = field(default_factory=lambda: dict(SEVERITY))
+    touch_pulse_ms: tuple[int, int] = TOUCH_PULSE_MS
+
+    def check(self) -> None:
+        if not self.mix or any(w < 0 for _, w in self.mix) or sum(w for _, w in self.mix) <= 0:
+            raise IswhmError.at("E672", "the fault mix needs at least one positive weight")
+        for kind, _ in self.mix:
+            if kind != NOMINAL and kind not in FAULT_HEALTH:
+                raise IswhmError.at("E672", f"unknown fault kind {kind!r} in the mix",
+                                    hint="one of none, " + ", ".join(FAULT_HEALTH))
+        lo, hi = self.noise
+        if not 0 < lo <= hi <= 10:
+            raise IswhmError.at("E672", f"noise scale range [{lo:g}, {hi:g}] must satisfy 0 < lo <= hi <= 10")
+        if self.onset_ms[0] > self.onset_ms[1]:
+            raise IswhmError.at("E673", f"empty onset window [{self.onset_ms[0]}, {self.onset_ms[1]}] ms")
+
+    def shares(self) -> dict[str, float]:
+        total = sum(w for _, w in self.mix)
+        return {k: w / total for k, w in self.mix}
+
+    def to_json_dict(self) -> dict:
+        return {"mix": {k: w for k, w in self.mix}, "onset_ms": list(self.onset_ms), "noise_scale": list(self.noise),
+                "severity": {k: list(v) for k, v in sorted(self.severity.items())},
+                "touch_pulse_ms": list(self.touch_pulse_ms), "settle_ms": SETTLE_MS, "end_margin_ms": END_MARGIN_MS}
+
+
+@dataclass(frozen=True)
+class Draw:
+    """What run ``index`` injects: one fault (or none), the sensor-noise scale and the world seed."""
+
+    index: int
+    kind: str  # a fault kind, or "none"
+    side: str
+    axis: int
+    onset_ms: int
+    severity: float
+    duration_ms: int | None
+    noise: float
+    world_seed: int
+
+    @property
+    def faults(self) -> tuple[Fault, ...]:
+        if self.kind == NOMINAL:
+            return ()
+        return (Fault(self.kind, float(self.onset_ms), None if self.duration_ms is None else float(self.duration_ms),
+                      self.severity, self.side, self.axis),)
+
+    @property
+    def truth(self) -> str:
+        return expected_class(self.faults)
+
+    def to_json_dict(self) -> dict:
+        d = {"index": self.index, "kind": self.kind}
+        if self.kind != NOMINAL:
+            d.update(onset_ms=self.onset_ms, severity=self.severity, duration_ms=self.duration_ms)
+            if "{side}" in FAULT_HEALTH[self.kind]:
+                d["side"] = self.side
+            if "{axis}" in FAULT_HEALTH[self.kind]:
+                d["axis"] = self.axis
+        d.update(noise=self.noise, world_seed=self.world_seed, truth=self.truth)
+        return d
+
+
+def run_rng(seed: int, index: int) -> np.random.Generator:
+    """The generator of run ``index``: child ``index`` of ``SeedSequence(seed)``."""
+    return np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(index),)))
+
+
+def draw_run(config: DrawConfig, seed: int, index: int) -> Draw:
+    rng = run_rng(seed, index)
+    total = sum(w for _, w in config.mix)
+    pick = int(rng.integers(total))
+    side = "LR"[int(rng.integers(2))]
+    axis = int(rng.integers(3))
+    onset = int(rng.integers(config.onset_ms[0], config.onset_ms[1] + 1))
+    u_sev, u_dur, u_noise = float(rng.random()), float(rng.random()), float(rng.random())
+    world_seed = int(rng.integers(SEED_BOUND))
+    kind = NOMINAL
+    for k, w in config.mix:
+        if pick < w:
+            kind = k
+            break
+        pick -= w
+    lo, hi = config.severity.get(kind, (1.0, 1.0))
+    severity = round(lo + (hi - lo) * u_sev, 3)
+    duration = None
+    if kind == "touch_spurious":
+        a, b = config.touch_pulse_ms
+        duration = a + min(int(u_dur * (b - a + 1)), b - a)
+    n_lo, n_hi = config.noise
+    noise = round(n_lo + (n_hi - n_lo) * u_noise, 3)
+    return Draw(index, kind, side, axis, onset, severity, duration, noise, world_seed)
+
+
+def onset_window(base, horizon_ms: float) -> tuple[int, int]:
+    """Onsets from SETTLE_MS after the drive command to END_MARGIN_MS before the deadline hits the
+    drive's end (the stop command, or the end of the run)."""
+    fwd = base.commands.fwd_ms
+    end = base.duration_ms if base.commands.stop_ms is None else min(base.commands.stop_ms, base.duration_ms)
+    lo, hi = int(fwd + SETTLE_MS), int(end - horizon_ms - END_MARGIN_MS)
+    if lo > hi:
+        raise IswhmError.at("E673", f"the base world {base.name!r} drives from {fwd:g} to {end:g} ms: too short for "
+                            f"a fault after {SETTLE_MS} ms of driving and a {horizon_ms:g} ms detection horizon",
+                            hint="use a base scenario with a longer drive phase")
+    return lo, hi
+
+
+def scenario_of(base, draw: Draw, horizon_periods: float):
+    """The base scenario's world with the drawn fault, seed and expected diagnosis."""
+    from iswhm_dsl.nxt_sim.rover.scenario import Expect
+
+    expect = Expect(None if draw.truth == NOMINAL else draw.truth, horizon_periods, None, base.expect.idle_neutral)
+    return replace(base, name=f"campaign-run-{draw.index}", description="", paper="", seed=draw.world_seed,
+                   faults=draw.faults, expect=expect)
+
+
+def parse_mix(text: str) -> tuple[tuple[str, int], ...]:
+    """``scenarios``, ``all``, or ``kind=weight,...`` (integer weights)."""
+    text = text.strip()
+    if text in MIXES:
+        return MIXES[text]
+    out = []
+    for part in text.split(","):
+        name, sep, weight = part.partition("=")
+        name = name.strip()
+        try:
+            w = int(weight) if sep else 1
+        except ValueError:
+            raise IswhmError.at("E672", f"bad weight {weight!r} for {name!r} in --mix",
+                                hint="integer weights, e.g. none=2,motor_blocked=1") from None
+        if any(name == k for k, _ in out):
+            raise IswhmError.at("E672", f"{name!r} appears twice in --mix")
+        out.append((name, w))
+    return tuple(out)

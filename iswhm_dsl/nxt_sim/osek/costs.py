@@ -1,0 +1,299 @@
+"""Execution-cost model: the costs file of ``iswhm schedule`` and task bodies built from it.
+
+A costs file (YAML or JSON) gives, per task, its body as segments: ``compute_us`` / ``compute_cycles``
+(with an optional ``stack`` in bytes) and ``resource: R`` blocks with a nested ``body`` (a critical
+section), plus an optional ``deadline_ms`` and ``period_ms`` (default: the cycle time of the alarm
+that activates it). Top level: ``clock_hz`` (default 48 MHz, the NXT's AT91SAM7S256) and
+``tick_isr_us`` (cost of the 1 ms counter interrupt). Errors: E610-E614 with path:line:col.
+
+:class:`CostModel` converts between microseconds and cycles and prices arithmetic-circuit passes;
+the ISWHM task body calls it with the circuit's operation counts.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from iswhm_dsl.errors import Span, SpecError
+from iswhm_dsl.io import read_text
+from iswhm_dsl.nxt_sim.osek.oil import OilConfig
+from iswhm_dsl.nxt_sim.osek.rta import RtaTask
+from iswhm_dsl.nxt_sim.osek.tasks import Compute, GetResource, ReleaseResource
+
+NXT_CLOCK_HZ = 48_000_000
+MAX_VALUE = 1e12  # no time, stack or clock in a costs file is anywhere near this
+
+# Cycles per operation on the ARM7TDMI (no FPU) -- soft-float from the GCC runtime, Q15/Q31 inline.
+# Figures are documented estimates (docs/simulator.md), chosen so a float pass over the paper's
+# circuit lands near its reported 15 ms.
+OP_CYCLES = {
+    "float32": {"add": 60, "mul": 50, "load": 4, "overhead": 6},
+    "q31": {"add": 2, "mul": 8, "load": 3, "overhead": 4},
+    "q15": {"add": 2, "mul": 4, "load": 3, "overhead": 4},
+}
+
+# Cycles of one reasoning cycle of the generated C (observe, evaluate, differentiate, posteriors) per
+# circuit edge, in the worst case (no evidence: nothing is zero, nothing skipped). Measured on the
+# rover (2,262 edges) with bench/tables_targets.py: ARM mode at the target's level (arm_report.OPT_LEVEL),
+# qemu-arm trace priced per ARM7TDMI instruction class (docs/tables.md, "Rover figures"). Re-measure when
+# the evaluator changes.
+EDGE_CYCLES = {"q15": 80_447 / 2262, "q31": 83_876 / 2262, "bfp32": 157_882 / 2262, "float32": 270_791 / 2262}
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Cycle costs of work on the NXT; task bodies call it to price what they do."""
+
+    clock_hz: int = NXT_CLOCK_HZ
+
+    def cycles(self, us: float) -> int:
+        return round(us * self.clock_hz / 1_000_000)
+
+    def us(self, cycles: int) -> float:
+        return cycles * 1_000_000 / self.clock_hz
+
+    def reasoning(self, n_edges: int, target: str = "bfp32") -> int:
+        """Worst-case cycles of one reasoning cycle of the generated C for a circuit of ``n_edges`` edges
+        (:data:`EDGE_CYCLES`, measured; the rover's figure exactly for the rover)."""
+        if target not in EDGE_CYCLES:
+            raise SpecError.at("E613", f"unknown arithmetic target {target!r}",
+                               hint=f"one of {', '.join(EDGE_CYCLES)}")
+        return math.ceil(n_edges * EDGE_CYCLES[target])
+
+    def circuit_pass(self, n_add: int, n_mul: int, target: str = "float32", passes: int = 2) -> int:
+        """Cycles to evaluate (and differentiate: ``passes`` = 2) a circuit with these op counts."""
+        if target not in OP_CYCLES:
+            raise SpecError.at("E613", f"unknown arithmetic target {target!r}",
+                               hint=f"one of {', '.join(OP_CYCLES)}")
+        c = OP_CYCLES[target]
+        per_pass = n_add * (c["add"] + 2 * c["load"] + c["overhead"]) + \
+            n_mul * (c["mul"] + 2 * c["load"] + c["overhead"])
+        return per_pass * passes
+
+
+# ---------------------------------------------------------------------------------------------
+# The costs file
+
+
+@dataclass(frozen=True)
+class Op:
+    kind: str  # compute | get | release
+    cycles: int = 0
+    stack: int = 0
+    resource: str = ""
+
+
+@dataclass
+class TaskCost:
+    name: str
+    ops: list[Op]
+    wcet: int
+    sections: list[tuple[str, int]]
+    deadline: int | None  # cycles
+    period: int | None  # cycles
+    span: Span
+    max_stack: int = 0
+
+    def body(self):
+        """A generator-function body that replays the ops (used by ``iswhm schedule``)."""
+        ops = [(Compute(o.cycles, o.stack) if o.kind == "compute" else
+                GetResource(o.resource) if o.kind == "get" else ReleaseResource(o.resource))
+               for o in self.ops]
+
+        def run(ctx):
+            for call in ops:
+                yield call
+        return run
+
+
+@dataclass
+class CostFile:
+    path: str
+    clock_hz: int
+    tick_isr_cycles: int
+    tasks: dict[str, TaskCost] = field(default_factory=dict)
+
+    def rta_tasks(self, config: OilConfig, tick_cycles: int) -> list[RtaTask]:
+        out = []
+        for name, t in config.tasks.items():
+            c = self.tasks[name]
+            period = c.period if c.period is not None else config.period_ticks(name) * tick_cycles
+            deadline = c.deadline if c.deadline is not None else period
+            out.append(RtaTask(name, t.priority, c.wcet, period, deadline, t.preemptive,
+                               tuple(c.sections)))
+        return out
+
+
+class _Node:
+    """A YAML value with the place it came from."""
+
+    __slots__ = ("value", "span", "keys")
+
+    def __init__(self, value, span: Span, keys: dict[str, Span] | None = None):
+        self.value, self.span, self.keys = value, span, keys or {}
+
+    def key_span(self, key: str) -> Span:
+        return self.keys.get(key, self.span)
+
+
+def _compose(text: str, path: str) -> _Node:
+    import yaml
+
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        span = Span(path, mark.line + 1, mark.column + 1) if mark else Span(path)
+        raise SpecError.at("E610", f"costs file is not valid YAML/JSON: "
+                           f"{getattr(exc, 'problem', None) or exc}", span) from None
+    if root is None:
+        raise SpecError.at("E612", "costs file is empty", Span(path, 1, 1))
+    # Explicit stack instead of recursion: (yaml node, setter for the converted value)
+    scalars = yaml.SafeLoader("")
+    result: list[_Node] = []
+    todo = [(root, result.append, 0)]
+    while todo:
+        node, put, depth = todo.pop()
+        span = Span(path, node.start_mark.line + 1, node.start_mark.column + 1)
+        if depth > 32:
+            raise SpecError.at("E610", "costs file is nested too deeply", span)
+        if isinstance(node, yaml.MappingNode):
+            d: dict[str, _Node] = {}
+            keys: dict[str, Span] = {}
+            put(_Node(d, span, keys))
+            for k, v in node.value:
+                kspan = Span(path, k.start_mark.line + 1, k.start_mark.column + 1)
+                if not isinstance(k, yaml.ScalarNode):
+                    raise SpecError.at("E610", "keys must be plain names", kspan)
+                if k.value in d:
+                    raise SpecError.at("E610", f"key {k.value!r} is given twice", kspan)
+                d[k.value] = None  # placeholder keeps order
+                keys[k.value] = kspan
+                todo.append((v, (lambda m, key: lambda n: m.__setitem__(key, n))(d, k.value), depth + 1))
+        elif isinstance(node, yaml.SequenceNode):
+            items: list = [None] * len(node.value)
+            put(_Node(items, span))
+            for i, v in enumerate(node.value):
+                todo.append((v, (lambda seq, idx: lambda n: seq.__setitem__(idx, n))(items, i), depth + 1))
+        else:
+            val = node.value if node.tag == "tag:yaml.org,2002:str" else scalars.construct_object(node)
+            put(_Node(val, span))
+    return result[0]
+
+
+def _num(node: _Node, what: str, lo: float = 0.0, integer: bool = False) -> float:
+    v = node.value
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or (integer and not isinstance(v, int)):
+        raise SpecError.at("E613", f"{what} must be a{'n integer' if integer else ' number'}, "
+                           f"not {v!r}", node.span)
+    if not math.isfinite(v) or not lo <= v <= MAX_VALUE:
+        raise SpecError.at("E613", f"{what} = {v} must be within [{lo:g}, {MAX_VALUE:g}]", node.span)
+    return v
+
+
+def _mapping(node: _Node, what: str, allowed: tuple[str, ...]) -> dict[str, _Node]:
+    if not isinstance(node.value, dict):
+        raise SpecError.at("E613", f"{what} must be a mapping", node.span)
+    for k in node.value:
+        if k not in allowed:
+            raise SpecError.at("E611", f"unknown key {k!r} in {what}", node.key_span(k),
+                               f"allowed: {', '.join(allowed)}")
+    return node.value
+
+
+_TASK_KEYS = ("body", "wcet_us", "deadline_ms", "period_ms", "stack")
+_SEG_KEYS = ("compute_us", "compute_cycles", "stack", "resource", "body")
+
+
+def parse_costs(text: str, path: str, config: OilConfig) -> CostFile:
+    """Read a costs file and check it against the OIL task set."""
+    root = _mapping(_compose(text, path), "the costs file", ("clock_hz", "tick_isr_us", "tasks"))
+    clock = int(_num(root["clock_hz"], "clock_hz", 1, True)) if "clock_hz" in root else NXT_CLOCK_HZ
+    model = CostModel(clock)
+    isr = model.cycles(_num(root["tick_isr_us"], "tick_isr_us")) if "tick_isr_us" in root else 0
+    if "tasks" not in root:
+        raise SpecError.at("E612", "the costs file needs 'tasks:' (one entry per OIL task)",
+                           Span(path, 1, 1))
+    tasks_node = root["tasks"]
+    if not isinstance(tasks_node.value, dict):
+        raise SpecError.at("E613", "'tasks' must map task names to costs", tasks_node.span)
+    out = CostFile(path, clock, isr)
+    for name, node in tasks_node.value.items():
+        if name not in config.tasks:
+            raise SpecError.at("E614", f"task {name!r} is not a TASK of {config.path}",
+                               tasks_node.key_span(name),
+                               f"tasks: {', '.join(config.tasks)}")
+        out.tasks[name] = _task_cost(name, node, model, config)
+    missing = [t for t in config.tasks if t not in out.tasks]
+    if missing:
+        raise SpecError.at("E612", f"no costs for task(s) {', '.join(missing)}", tasks_node.span)
+    for name, t in out.tasks.items():
+        if t.period is None and config.period_ticks(name) is None:
+            raise SpecError.at("E612", f"task {name} is activated by no cyclic alarm: give its "
+                               "period_ms (minimum inter-arrival time)", t.span)
+    return out
+
+
+def _task_cost(name: str, node: _Node, model: CostModel, config: OilConfig) -> TaskCost:
+    m = _mapping(node, f"the costs of {name}", _TASK_KEYS)
+    if ("body" in m) == ("wcet_us" in m):
+        raise SpecError.at("E612", f"task {name} needs exactly one of 'body' or 'wcet_us'", node.span)
+    stack = int(_num(m["stack"], "stack", 0, True)) if "stack" in m else 0
+    declared = config.tasks[name].resources
+    ops: list[Op] = []
+    sections: list[tuple[str, int]] = []
+    if "wcet_us" in m:
+        ops.append(Op("compute", model.cycles(_num(m["wcet_us"], "wcet_us")), stack))
+    else:
+        # Flatten nested segments with an explicit stack; open sections accumulate their length.
+        if not isinstance(m["body"].value, list):
+            raise SpecError.at("E613", f"the body of {name} must be a list of segments", m["body"].span)
+        work: list = [("seg", s) for s in reversed(m["body"].value)]
+        open_sections: list[list] = []  # [resource, length]
+        while work:
+            tag, item = work.pop()
+            if tag == "end":
+                res, length = open_sections.pop()
+                sections.append((res, length))
+                ops.append(Op("release", resource=res))
+                continue
+            seg = _mapping(item, f"a segment of {name}", _SEG_KEYS)
+            if "resource" in seg:
+                res = seg["resource"].value
+                scheduler = res == "RES_SCHEDULER" and config.uses_res_scheduler
+                if res not in config.resources and not scheduler:
+                    raise SpecError.at("E614", f"resource {res!r} is not a RESOURCE of "
+                                       f"{config.path}", seg["resource"].span)
+                if res not in declared and not scheduler:
+                    raise SpecError.at("E614", f"task {name} does not declare RESOURCE = {res}; in "
+                                       "the OIL file, so OSEK would refuse it", seg["resource"].span)
+                if any(o[0] == res for o in open_sections):
+                    raise SpecError.at("E613", f"resource {res} is already held here",
+                                       seg["resource"].span)
+                body = seg.get("body")
+                if body is None or not isinstance(body.value, list):
+                    raise SpecError.at("E612", f"resource block {res} needs a 'body' list",
+                                       seg["resource"].span)
+                ops.append(Op("get", resource=res))
+                open_sections.append([res, 0])
+                work.append(("end", None))
+                work.extend(("seg", s) for s in reversed(body.value))
+                continue
+            if ("compute_us" in seg) == ("compute_cycles" in seg):
+                raise SpecError.at("E612", "a segment needs one of compute_us, compute_cycles or "
+                                   "resource", item.span)
+            cyc = (model.cycles(_num(seg["compute_us"], "compute_us")) if "compute_us" in seg
+                   else int(_num(seg["compute_cycles"], "compute_cycles", 0, True)))
+            st = int(_num(seg["stack"], "stack", 0, True)) if "stack" in seg else stack
+            ops.append(Op("compute", cyc, st))
+            for sec in open_sections:
+                sec[1] += cyc
+    wcet = sum(o.cycles for o in ops)
+    deadline = model.cycles(_num(m["deadline_ms"], "deadline_ms") * 1000) if "deadline_ms" in m else None
+    period = model.cycles(_num(m["period_ms"], "period_ms") * 1000) if "period_ms" in m else None
+    max_stack = max([o.stack for o in ops if o.kind == "compute"], default=0)
+    return TaskCost(name, ops, wcet, sections, deadline, period, node.span, max_stack)
+
+
+def load_costs(path, config: OilConfig) -> CostFile:
+    return parse_costs(read_text(path), str(path), config)

@@ -1,0 +1,211 @@
+"""What ``iswhm simulate`` writes for one scenario run: trace.csv, trace.png, schedule.png, report.json.
+
+Every output is a pure function of the run, so the same scenario, seed and target give the same
+bytes: CSV numbers are printed with fixed precision, PNGs come from matplotlib's Agg backend with
+the software/date metadata removed, JSON keys are sorted.
+"""
+from __future__ import annotations
+
+import io
+import json
+
+from iswhm_dsl.model import Kind
+
+NOTABLE = ("deadline", "error", "limit")
+
+
+def _fmt(x: float, digits: int = 4) -> str:
+    return f"{x:.{digits}f}"
+
+
+def health_names(run) -> list[str]:
+    return [v.name for v in run.task.model.of_kind(Kind.HEALTH)]
+
+
+def _events_by_row(run, step_ms: int) -> dict[int, list[str]]:
+    """Notable kernel events (deadline misses, errors, refused activations), ISWHM completions
+    and fault onsets/ends, keyed by the 10 ms row that contains them."""
+    k = run.world.kernel
+    per_ms = k.clock_hz / 1000.0
+    rows: dict[int, list[str]] = {}
+
+    def add(t_ms: float, text: str) -> None:
+        key = int(-(-t_ms // step_ms) * step_ms)  # the row at or after the event
+        rows.setdefault(key, []).append(text)
+
+    for ev in k.trace:
+        if ev.kind in NOTABLE or (ev.kind == "terminate" and ev.task == "TaskISWHM"):
+            add(ev.time / per_ms, f"{ev.kind}:{ev.task}")
+    for f in run.scenario.faults:
+        add(f.onset_ms, f"fault_onset:{f.kind}")
+        if f.duration_ms is not None:
+            add(f.onset_ms + f.duration_ms, f"fault_end:{f.kind}")
+    return rows
+
+
+def trace_csv(run) -> str:
+    """One row per 10 ms sample: plant signals, control mode, the latest ISWHM evidence and the
+    published posteriors P(health = ok), and the task events of that interval."""
+    healths = health_names(run)
+    ev_names = [v.name for v in run.task.plan.vars]
+    records = run.task.records
+    step = run.world.log_every_ms
+    events = _events_by_row(run, step)
+    head = ["t_ms", "x_m", "v_mps", "motor_dps_L", "motor_dps_R", "axle_dps_L", "axle_dps_R",
+            "current_A_L", "current_A_R", "battery_V", "sonar_cm", "touch", "acc_x", "acc_y", "acc_z",
+            "duty_L", "duty_R", "mode"] + [f"ev:{n}" for n in ev_names] + [f"p:{h}" for h in healths] + ["events"]
+    lines = [",".join(head)]
+    r = -1
+    for s in run.world.samples:
+        while r + 1 < len(records) and records[r + 1].t_ms <= s.t_ms:
+            r += 1
+        ev = records[r].evidence if r >= 0 else {}
+        row = [str(s.t_ms), _fmt(s.x), _fmt(s.v), _fmt(s.motor_dps[0], 2), _fmt(s.motor_dps[1], 2),
+               _fmt(s.axle_dps[0], 2), _fmt(s.axle_dps[1], 2), _fmt(s.current[0]), _fmt(s.current[1]),
+               _fmt(s.battery_v), str(s.sonar_cm), str(int(s.touch)), _fmt(s.acc[0], 3), _fmt(s.acc[1], 3),
+               _fmt(s.acc[2], 3), _fmt(s.duty[0], 2), _fmt(s.duty[1], 2), s.mode]
+        row += [ev.get(n, "") for n in ev_names]
+        row += [_fmt(s.health[h], 6) if h in s.health else "" for h in healths]
+        row.append(";".join(events.get(s.t_ms, [])))
+        lines.append(",".join(row))
+    return "\n".join(lines) + "\n"
+
+
+def _figure_bytes(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    return buf.getvalue()
+
+
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg", force=True)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def trace_png(run) -> bytes:
+    """Figure 7's panels: battery, obstacle distance, wheel and motor speeds, health posteriors."""
+    plt = _pyplot()
+    S = run.world.samples
+    t = [s.t_ms for s in S]
+    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    ax[0].plot(t, [s.battery_v for s in S], color="tab:pink", lw=1)
+    ax[0].set_ylabel("battery [V]")
+    ax[1].plot(t, [s.sonar_cm if s.sonar_cm != 255 else float("nan") for s in S], color="tab:blue", lw=1,
+               label="sonar")
+    touch = [s.t_ms for s in S if s.touch]
+    if touch:
+        ax[1].plot(touch, [5] * len(touch), "|", color="tab:red", ms=10, label="touch")
+    ax[1].set_ylabel("obstacle [cm]")
+    ax[1].legend(loc="upper right", fontsize=7)
+    for side, name in ((0, "L"), (1, "R")):
+        ax[2].plot(t, [s.axle_dps[side] for s in S], lw=1, color="black" if side else "gray",
+                   label=f"wheel {name}")
+        ax[2].plot(t, [s.motor_dps[side] for s in S], lw=1, ls="--", color="tab:green" if side else "olive",
+                   label=f"motor {name}")
+    ax[2].set_ylabel("speed [deg/s]")
+    ax[2].legend(loc="upper right", fontsize=7, ncol=2)
+    culprit = run.scenario.expect.culprit
+    for h in health_names(run):
+        pts = [(r.t_ms, r.posteriors[h]) for r in run.task.records]
+        if not pts:
+            continue
+        xs, ys = zip(*pts)
+        bold = h == culprit or (h == "Health_SW" and culprit is None)
+        ax[3].step(xs, ys, where="post", lw=2 if bold else 0.8, color="tab:red" if bold else None,
+                   alpha=1 if bold else 0.6, label=h if bold else None)
+    ax[3].axhline(0.5, color="gray", lw=0.5, ls=":")
+    ax[3].set_ylim(-0.05, 1.05)
+    ax[3].set_ylabel("P(health ok)")
+    ax[3].set_xlabel("t [ms]")
+    ax[3].legend(loc="lower left", fontsize=7)
+    onset = run.scenario.onset_ms
+    for a in ax:
+        if onset is not None:
+            a.axvline(onset, color="tab:orange", ls="--", lw=1)
+        a.grid(alpha=0.3)
+    ax[0].set_title(f"scenario {run.scenario.name} (seed {run.scenario.seed}, {run.task.target})"
+                    + (f", fault onset {onset:g} ms" if onset is not None else ""), fontsize=10)
+    fig.tight_layout()
+    return _figure_bytes(fig)
+
+
+def schedule_window(run, width_ms: float = 25.0) -> tuple[float, float]:
+    """A window that shows an ISWHM job: from 2 ms before the first TaskISWHM release at or after
+    the fault onset (or the first one), ``width_ms`` long."""
+    k = run.world.kernel
+    per_ms = k.clock_hz / 1000.0
+    onset = run.scenario.onset_ms or 0.0
+    releases = [ev.time / per_ms for ev in k.trace if ev.kind == "activate" and ev.task == "TaskISWHM"]
+    after = [r for r in releases if r >= onset] or releases or [0.0]
+    start = max(0.0, after[0] - 2.0)
+    return start, start + width_ms
+
+
+def schedule_png(run, window: tuple[float, float] | None = None) -> bytes:
+    """A Gantt chart of the OSEK tasks over ``window`` (ms)."""
+    from iswhm_dsl.nxt_sim.osek.trace import execution_intervals
+
+    plt = _pyplot()
+    k = run.world.kernel
+    per_ms = k.clock_hz / 1000.0
+    lo, hi = window or schedule_window(run)
+    names = sorted(k.tasks, key=lambda n: -k.tasks[n].prio)
+    bars: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
+    for task, a, b in execution_intervals(k.trace, k.now):
+        a_ms, b_ms = a / per_ms, b / per_ms
+        if b_ms < lo or a_ms > hi or task not in bars:
+            continue
+        bars[task].append((max(a_ms, lo), min(b_ms, hi) - max(a_ms, lo)))
+    fig, ax = plt.subplots(figsize=(9, 3.2))
+    for i, n in enumerate(names):
+        ax.broken_barh(bars[n], (i - 0.35, 0.7), color=f"C{i}")
+    for ev in k.trace:
+        t_ms = ev.time / per_ms
+        if ev.kind == "activate" and lo <= t_ms <= hi and ev.task in bars:
+            ax.plot([t_ms], [names.index(ev.task) + 0.45], "v", color="black", ms=3)
+    ax.set_yticks(range(len(names)))
+    ax.set_yticklabels([f"{n} (prio {k.tasks[n].prio})" for n in names], fontsize=8)
+    ax.invert_yaxis()
+    ax.set_xlim(lo, hi)
+    ax.set_xlabel("t [ms]")
+    ax.set_title(f"OSEK schedule {lo:.1f}-{hi:.1f} ms (triangles: activations)", fontsize=10)
+    ax.grid(axis="x", alpha=0.3)
+    fig.tight_layout()
+    return _figure_bytes(fig)
+
+
+def report(run, wall_s: float) -> dict:
+    """report.json: the outcome, speed, engine, and per task the kernel's observations."""
+    k = run.world.kernel
+    out = run.outcome.to_json_dict()
+    out.pop("wall_s", None)  # timing varies between runs; the speed goes to stdout instead
+    tasks = {}
+    for name in sorted(k.tasks):
+        st = k.stats(name)
+        tasks[name] = {"activations": st.activations, "completions": st.completions,
+                       "deadline_misses": st.deadline_misses, "overruns": st.overruns,
+                       "worst_response_us": round(st.resp_max * 1e6 / k.clock_hz, 3),
+                       "mean_response_us": round(st.resp_mean * 1e6 / k.clock_hz, 3),
+                       "preemptions": st.preemptions, "stack_high_water": st.stack_hwm}
+    mins = {}
+    for rec in run.task.records:
+        for h, p in rec.posteriors.items():
+            mins[h] = min(mins.get(h, 1.0), p)
+    det = next((r for r in run.task.records if r.t_ms == run.outcome.detected_ms), None)
+    out.update(description=run.scenario.description, paper=run.scenario.paper,
+               iswhm_cycles=run.task.cycles(run.world.software.cost), circuit_ops={"add": run.task.n_add,
+                                                                                   "mul": run.task.n_mul},
+               min_posterior=mins, evidence_at_detection=det.evidence if det else None,
+               posteriors_at_detection=det.posteriors if det else None, tasks=tasks)
+    return out
+
+
+def report_json(run, wall_s: float) -> str:
+    return json.dumps(report(run, wall_s), indent=2, sort_keys=True) + "\n"

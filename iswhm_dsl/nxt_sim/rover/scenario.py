@@ -1,0 +1,393 @@
+"""Scenarios as specs (``specs/scenarios/*.yaml``): world setup, fault injections, expected diagnosis.
+
+Schema (docs/scenarios.md)::
+
+    scenario: spurious_touch            # name (informational: the model never sees it)
+    description: "..."
+    paper: "..."                        # optional: what the paper reports
+    spec: ../rover/rover.yaml           # optional, relative to this file (default: the bundled rover)
+    oil: ../rover/rover.oil             # optional
+    world:
+      seed: 7
+      duration_ms: 12000
+      obstacle_cm: 240                  # bumper to obstacle at the start
+      rocks: [{x: 0.8, side: R, height: 1}]
+      sand: [{x0: 0.5, x1: 0.9, side: R}]
+      commands: {fwd_ms: 4300, stop_ms: 11300, log: true}
+      software: {fs_capacity: 65536, deadband_overlap: false}
+    faults:                             # nxt_sim/rover/faults.py: kind, onset_ms, duration_ms, severity, side, axis
+      - {kind: touch_spurious, onset_ms: 6000, duration_ms: 40}
+    expect:
+      culprit: Health_SW                # a HEALTH node, or none (nominal)
+      within_periods: 2                 # detection deadline after onset, in ISWHM periods
+      onset_ms: 6000                    # optional (default: the earliest fault onset)
+      idle_neutral: [Health_SW]         # may sit near 0.5 (within 0.1) before the drive command
+
+Scoring uses only the published posteriors P(health = ok) and the scenario's ground truth; the
+health model gets nothing but the ISWHM signals. Errors E650-E669 point at the offending key.
+"""
+from __future__ import annotations
+
+import difflib
+import os
+import time
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+from pathlib import Path
+
+from iswhm_dsl.bundled import ROVER_OIL, ROVER_SPEC
+from iswhm_dsl.errors import IswhmError, Span
+from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq, describe
+
+DEFAULT_SPEC = ROVER_SPEC
+DEFAULT_OIL = ROVER_OIL
+TOP_KEYS = ("scenario", "description", "paper", "spec", "oil", "world", "faults", "expect")
+WORLD_KEYS = ("seed", "duration_ms", "obstacle_cm", "rocks", "sand", "commands", "software")
+COMMAND_KEYS = ("fwd_ms", "stop_ms", "log")
+EXPECT_KEYS = ("culprit", "within_periods", "onset_ms", "idle_neutral")
+SOFTWARE_KEYS = ("fs_capacity", "fs_filling", "deadband_overlap", "target_dps", "deadband_dps", "queue_len",
+                 "fs_retries", "push_duty")
+ROCK_KEYS = ("x", "side", "height")
+SAND_KEYS = ("x0", "x1", "side", "mu", "rolling")
+MAX_DURATION_MS = 600_000
+NEUTRAL_BAND = 0.1
+THRESHOLD = 0.5
+
+
+def _err(code: str, msg: str, span: Span | None, hint: str = "") -> IswhmError:
+    return IswhmError.at(code, msg, span, hint)
+
+
+def _keys(node: DNode, allowed, what: str) -> DMap:
+    if not isinstance(node, DMap):
+        raise _err("E651", f"{what} must be a mapping, found {describe(node)}", node.span)
+    for key in node.items:
+        if key not in allowed:
+            close = difflib.get_close_matches(key, allowed, n=1)
+            raise _err("E651", f"unknown key {key!r} in {what}", node.key_span(key),
+                       f"did you mean {close[0]!r}?" if close else "allowed: " + ", ".join(allowed))
+    return node
+
+
+def _text(node: DNode, what: str) -> str:
+    if not isinstance(node, DScalar) or node.is_null:
+        raise _err("E653", f"{what} must be a text, found {describe(node)}", node.span)
+    return node.text.strip()
+
+
+def _num(node: DNode, what: str, lo: float, hi: float, integer: bool = False) -> float:
+    if not isinstance(node, DScalar) or node.quoted:
+        raise _err("E653", f"{what} must be a number", node.span)
+    try:
+        value = float(node.text)
+    except ValueError:
+        raise _err("E653", f"{what} {node.text!r} is not a number", node.span) from None
+    if not lo <= value <= hi or (integer and value != int(value)):
+        kind = "a whole number" if integer else "a number"
+        raise _err("E653", f"{what} must be {kind} within [{lo:g}, {hi:g}], found {node.text}", node.span)
+    return int(value) if integer else value
+
+
+def _bool(node: DNode, what: str) -> bool:
+    text = _text(node, what).lower()
+    if text in ("true", "yes", "on"):
+        return True
+    if text in ("false", "no", "off"):
+        return False
+    raise _err("E653", f"{what} must be true or false, found {text!r}", node.span)
+
+
+def _plain(node: DNode):
+    """A flat mapping's scalars as Python values (numbers where they parse)."""
+    out = {}
+    for k, v in node.items.items():
+        if not isinstance(v, DScalar):
+            raise _err("E653", f"{k!r} must be a scalar, found {describe(v)}", v.span)
+        try:
+            out[k] = float(v.text) if not v.quoted else v.text
+        except ValueError:
+            out[k] = v.text.strip()
+    return out
+
+
+@dataclass(frozen=True)
+class Expect:
+    culprit: str | None
+    within_periods: float = 2.0
+    onset_ms: float | None = None
+    idle_neutral: tuple[str, ...] = ()
+    span: Span | None = field(default=None, compare=False)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    path: str
+    description: str
+    paper: str
+    spec: str
+    oil: str
+    seed: int
+    duration_ms: float
+    obstacle_cm: float
+    rocks: tuple
+    sand: tuple
+    commands: object  # iswhm_task.Commands
+    software: dict
+    faults: tuple
+    expect: Expect
+
+    def with_seed(self, seed: int) -> "Scenario":
+        return replace(self, seed=int(seed))
+
+    @property
+    def onset_ms(self) -> float | None:
+        if self.expect.onset_ms is not None:
+            return self.expect.onset_ms
+        return min((f.onset_ms for f in self.faults), default=None)
+
+
+def parse_scenario(text: str, path: str) -> Scenario:
+    from iswhm_dsl.grammar import yaml_spec
+    from iswhm_dsl.nxt_sim.rover.faults import Fault
+    from iswhm_dsl.nxt_sim.rover.iswhm_task import Commands
+    from iswhm_dsl.nxt_sim.rover.plant import Rock, SandPatch
+
+    try:
+        doc = yaml_spec.parse_doc(text, path)
+    except IswhmError as exc:
+        d = exc.diagnostics[0]
+        raise _err("E650", f"scenario is not valid YAML: {d.message}", d.span) from None
+    doc = _keys(doc, TOP_KEYS, "the scenario")
+    base = os.path.dirname(os.path.abspath(path)) if path else os.getcwd()
+    name = _text(doc.items["scenario"], "scenario") if "scenario" in doc else Path(path).stem
+
+    def file_of(key: str, default: Path) -> str:
+        if key not in doc:
+            return str(default)
+        target = os.path.normpath(os.path.join(base, _text(doc.items[key], key)))
+        if not os.path.isfile(target):
+            raise _err("E656", f"{key} file {target} not found", doc.items[key].span,
+                       "paths are relative to the scenario file")
+        return target
+
+    if "expect" not in doc:
+        raise _err("E652", "the scenario needs 'expect:' (the diagnosis it must produce)", doc.span)
+    world = _keys(doc.items["world"], WORLD_KEYS, "world") if "world" in doc else DMap({}, doc.span)
+    seed = _num(world.items["seed"], "seed", 0, 2**63 - 1, True) if "seed" in world else 0
+    duration = _num(world.items["duration_ms"], "duration_ms", 1, MAX_DURATION_MS) if "duration_ms" in world \
+        else 12000.0
+    obstacle = _num(world.items["obstacle_cm"], "obstacle_cm", 1, 10000) if "obstacle_cm" in world else 240.0
+    rocks, sand = [], []
+    for key, out, allowed in (("rocks", rocks, ROCK_KEYS), ("sand", sand, SAND_KEYS)):
+        if key not in world:
+            continue
+        seq = world.items[key]
+        if not isinstance(seq, DSeq):
+            raise _err("E653", f"world.{key} must be a list, found {describe(seq)}", seq.span)
+        for item in seq:
+            values = _plain(_keys(item, allowed, f"a {key[:-1] if key == 'rocks' else 'sand patch'}"))
+            try:
+                out.append(Rock(**values) if key == "rocks" else SandPatch(**values))
+            except TypeError as exc:
+                raise _err("E652", f"bad {key} entry: {exc}", item.span) from None
+    commands = Commands()
+    if "commands" in world:
+        c = _keys(world.items["commands"], COMMAND_KEYS, "world.commands")
+        commands = Commands(
+            _num(c.items["fwd_ms"], "fwd_ms", 0, MAX_DURATION_MS) if "fwd_ms" in c else commands.fwd_ms,
+            _num(c.items["stop_ms"], "stop_ms", 0, MAX_DURATION_MS) if "stop_ms" in c else None,
+            _bool(c.items["log"], "log") if "log" in c else commands.log)
+    software = {}
+    if "software" in world:
+        s = _keys(world.items["software"], SOFTWARE_KEYS, "world.software")
+        for k, v in s.items.items():
+            software[k] = _bool(v, k) if k == "deadband_overlap" else _num(v, k, 0, 1e9, k in (
+                "fs_capacity", "queue_len", "fs_retries"))
+    faults = []
+    if "faults" in doc:
+        seq = doc.items["faults"]
+        if not (isinstance(seq, DSeq) or isinstance(seq, DScalar) and seq.is_null):
+            raise _err("E653", f"faults must be a list, found {describe(seq)}", seq.span)
+        for item in (seq if isinstance(seq, DSeq) else []):
+            if not isinstance(item, DMap):
+                raise _err("E653", f"a fault must be a mapping, found {describe(item)}", item.span)
+            faults.append(Fault.from_mapping(_plain(item), item.span))
+    ex = _keys(doc.items["expect"], EXPECT_KEYS, "expect")
+    if "culprit" not in ex:
+        raise _err("E652", "expect needs 'culprit:' (a HEALTH node, or none)", ex.span)
+    culprit = _text(ex.items["culprit"], "culprit")
+    expect = Expect(None if culprit.lower() == "none" else culprit,
+                    _num(ex.items["within_periods"], "within_periods", 0, 1000) if "within_periods" in ex else 2.0,
+                    _num(ex.items["onset_ms"], "onset_ms", 0, MAX_DURATION_MS) if "onset_ms" in ex else None,
+                    tuple(_text(n, "idle_neutral entry") for n in ex.items["idle_neutral"])
+                    if isinstance(ex.get("idle_neutral"), DSeq) else (), ex.span)
+    if expect.culprit is not None and not faults and expect.onset_ms is None:
+        raise _err("E654", f"expect names culprit {culprit!r} but the scenario injects no fault and gives no "
+                   "onset_ms", ex.key_span("culprit"))
+    sc = Scenario(name, path, _text(doc.items["description"], "description") if "description" in doc else "",
+                  _text(doc.items["paper"], "paper") if "paper" in doc else "", file_of("spec", DEFAULT_SPEC),
+                  file_of("oil", DEFAULT_OIL), int(seed), float(duration), float(obstacle), tuple(rocks),
+                  tuple(sand), commands, software, tuple(faults), expect)
+    model = load_model(sc.spec)
+    health = [v.name for v in model.variables if v.kind is not None and v.kind.value == "HEALTH"]
+    for node, span in [(expect.culprit, ex.key_span("culprit"))] + [(n, ex.key_span("idle_neutral"))
+                                                                      for n in expect.idle_neutral]:
+        if node is not None and node not in health:
+            close = difflib.get_close_matches(node, health, n=1)
+            raise _err("E654", f"{node!r} is not a HEALTH node of {model.name}", span,
+                       f"did you mean {close[0]!r}?" if close else "health nodes: " + ", ".join(health))
+    return sc
+
+
+def load_scenario(path) -> Scenario:
+    from iswhm_dsl.io import read_text
+
+    return parse_scenario(read_text(str(path)), str(path))
+
+
+@lru_cache(maxsize=8)
+def _load_model(path: str, mtime: float):
+    from iswhm_dsl.loader import load
+
+    return load(path)
+
+
+def load_model(path: str):
+    return _load_model(path, os.path.getmtime(path))
+
+
+@lru_cache(maxsize=8)
+def _compiled(path: str, mtime: float):
+    from iswhm_dsl.infer.query import compile_model
+
+    return compile_model(_load_model(path, mtime)).circuit
+
+
+@lru_cache(maxsize=16)
+def _floor(path: str, mtime: float, target: str) -> int:
+    from iswhm_dsl.nxt_sim.rover.iswhm_task import certified_floor_raw
+
+    return certified_floor_raw(_load_model(path, mtime), _compiled(path, mtime), target)
+
+
+# ---- running and scoring -----------------------------------------------------------------------
+@dataclass(frozen=True)
+class Outcome:
+    """The score of one run (picklable: a campaign collects these from worker processes)."""
+
+    scenario: str
+    seed: int
+    target: str
+    culprit: str | None
+    onset_ms: float | None
+    deadline_ms: float | None
+    detected_ms: float | None
+    latency_ms: float | None
+    diagnosed: tuple[str, ...]  # every health node that fell below 0.5 outside the exemption
+    false_alarms: tuple[tuple[str, float, float], ...]  # (node, time, posterior)
+    below_floor_runs: int
+    iswhm_runs: int
+    period_ms: float
+    sim_ms: float
+    wall_s: float
+    engine: str
+    passed: bool
+
+    def to_json_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__}
+        d["diagnosed"] = list(self.diagnosed)
+        d["false_alarms"] = [{"node": n, "t_ms": t, "p_ok": p} for n, t, p in self.false_alarms]
+        return d
+
+
+@dataclass
+class Run:
+    scenario: Scenario
+    world: object
+    task: object
+    outcome: Outcome
+
+
+# RoverParams fields a campaign's noise scale multiplies (sensor noise of the plant).
+NOISE_PARAMS = ("sonar_noise_cm", "acc_noise", "battery_noise_mv")
+
+
+def simulate(scenario: Scenario, seed: int | None = None, target: str = "bfp32", trace: bool = True,
+             noise: float = 1.0) -> Run:
+    """Build the world of ``scenario`` (with ``seed`` if given, and the plant's sensor noise scaled
+    by ``noise``), run it, and score it."""
+    from iswhm_dsl.nxt_sim.osek import oil as oil_mod
+    from iswhm_dsl.nxt_sim.rover.faults import FaultSet
+    from iswhm_dsl.nxt_sim.rover.iswhm_task import IswhmTask
+    from iswhm_dsl.nxt_sim.rover.plant import RoverParams
+    from iswhm_dsl.nxt_sim.rover.software import SoftwareConfig
+    from iswhm_dsl.nxt_sim.rover.world import RoverWorld
+
+    if seed is not None:
+        scenario = scenario.with_seed(seed)
+    t0 = time.perf_counter()
+    mtime = os.path.getmtime(scenario.spec)
+    model = _load_model(scenario.spec, mtime)
+    circuit = _compiled(scenario.spec, mtime)
+    task = IswhmTask(model, circuit, target=target, commands=scenario.commands,
+                     floor_raw=_floor(scenario.spec, mtime, target))
+    config = oil_mod.load(scenario.oil)
+    defaults = RoverParams()
+    params = RoverParams(obstacle_x=defaults.front + scenario.obstacle_cm / 100.0)
+    if noise != 1.0:
+        params = replace(params, **{k: getattr(defaults, k) * noise for k in NOISE_PARAMS})
+    sw = {k: (int(v) if k in ("fs_capacity", "queue_len", "fs_retries") else v)
+          for k, v in scenario.software.items()}
+    sw_cfg = SoftwareConfig(cmd_fwd_ms=scenario.commands.fwd_ms, cmd_stop_ms=scenario.commands.stop_ms,
+                            log_each_message=scenario.commands.log, seed=scenario.seed, **sw)
+    world = RoverWorld.build(config, seed=scenario.seed, faults=FaultSet(scenario.faults), params=params,
+                             rocks=scenario.rocks, sand=scenario.sand, software_config=sw_cfg, reasoner=task,
+                             trace=trace)
+    world.run(scenario.duration_ms)
+    period = config.period_ticks("TaskISWHM") or 500
+    outcome = score(scenario, task, float(period), model, time.perf_counter() - t0)
+    return Run(scenario, world, task, outcome)
+
+
+def prepare(scenario: Scenario, target: str = "bfp32") -> None:
+    """Load, compile and certify the scenario's model now (cached per process), so a timed run
+    measures the simulation alone."""
+    mtime = os.path.getmtime(scenario.spec)
+    _compiled(scenario.spec, mtime)
+    _floor(scenario.spec, mtime, target)
+
+
+def run_scenario(scenario: Scenario, seed: int | None = None, target: str = "bfp32") -> Outcome:
+    """One run's :class:`Outcome`, deterministic for (scenario, seed, target)."""
+    return simulate(scenario, seed, target, trace=False).outcome
+
+
+def score(scenario: Scenario, task, period_ms: float, model, wall_s: float) -> Outcome:
+    ex = scenario.expect
+    onset = scenario.onset_ms
+    deadline = None if onset is None or ex.culprit is None else onset + ex.within_periods * period_ms
+    detected = None
+    diagnosed: dict[str, None] = {}
+    alarms = []
+    for rec in task.records:
+        for node, p in rec.posteriors.items():
+            if p >= THRESHOLD:
+                continue
+            if node in ex.idle_neutral and rec.t_ms < scenario.commands.fwd_ms and abs(p - 0.5) <= NEUTRAL_BAND:
+                continue  # neutral while idle: the control software is not exercised yet
+            diagnosed.setdefault(node, None)
+            if node == ex.culprit and onset is not None and rec.t_ms >= onset:
+                if detected is None:
+                    detected = rec.t_ms
+                continue
+            alarms.append((node, rec.t_ms, p))
+    latency = None if detected is None or onset is None else detected - onset
+    ok = not alarms and (ex.culprit is None or (detected is not None and detected <= deadline))
+    return Outcome(scenario.name, scenario.seed, task.target, ex.culprit, onset, deadline, detected, latency,
+                   tuple(diagnosed), tuple(alarms), sum(r.below_floor for r in task.records), len(task.records),
+                   period_ms, scenario.duration_ms, wall_s, task.engine, ok)
+
+
+def scenario_files(root) -> list[Path]:
+    return sorted(p for p in Path(root).glob("*.yaml") if p.is_file())
