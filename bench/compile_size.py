@@ -30,8 +30,8 @@ def measure(name: str, heuristic: str, max_edges: int | None) -> dict:
     """Runs inside the subprocess: load, orders per heuristic, one compile."""
     import resource
 
-    from iswhm_dsl.compile.compiler import compile_circuit
-    from iswhm_dsl.compile.order import HEURISTICS, elimination_order
+    from iswhm_dsl.ac.compiler import compile_circuit
+    from iswhm_dsl.ac.order import HEURISTICS, elimination_order
     from iswhm_dsl.errors import IswhmError
     from iswhm_dsl.loader import load
 
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     names = args.networks or DEFAULT
     if args.all:
         names = sorted(p[: -len(".bif.gz")] for p in os.listdir(networks_dir()) if p.endswith(".bif.gz"))
-    from iswhm_dsl.compile.order import HEURISTICS
+    from iswhm_dsl.ac.order import HEURISTICS
 
     cols = ["network", "vars"] + [f"w:{h}" for h in HEURISTICS] + ["width", "nodes", "edges", "ops", "depth",
                                                                    "compile_s", "compile_cpu_s", "maxrss_mb"]

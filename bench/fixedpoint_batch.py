@@ -10,7 +10,7 @@ import time
 
 import numpy as np
 
-from iswhm_dsl.compile.compiler import compile_circuit
+from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
 from iswhm_dsl.targets.base import get_target

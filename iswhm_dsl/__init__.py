@@ -12,7 +12,14 @@ __version__ = "0.1.0"
 from iswhm_dsl.errors import Diagnostic, IswhmError, Span, SpecError  # noqa: E402
 from iswhm_dsl.loader import load  # noqa: E402
 from iswhm_dsl.model import Kind, Model, Variable  # noqa: E402
-from iswhm_dsl import compile  # noqa: E402,A004 - a callable package: iswhm_dsl.compile(model)
+
+
+def compile(model, **options):  # noqa: A001 - the public name: iswhm_dsl.compile(model)
+    """Compile a Model (or the path of a model file) to a CompiledModel (see :mod:`iswhm_dsl.infer.query`)."""
+    from iswhm_dsl.infer.query import compile_model
+
+    return compile_model(model if isinstance(model, Model) else load(model), **options)
+
 
 __all__ = ["Diagnostic", "IswhmError", "Kind", "Model", "Span", "SpecError", "Variable", "compile", "load",
            "__version__"]

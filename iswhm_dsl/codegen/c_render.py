@@ -20,7 +20,7 @@ import numpy as np
 from dataclasses import dataclass
 
 from iswhm_dsl import __version__
-from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
     DERIVED_ARRAYS,

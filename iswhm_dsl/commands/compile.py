@@ -26,7 +26,7 @@ def ace_paths(output: str) -> tuple[str, str]:
 
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.infer.query import compile_model
-    from iswhm_dsl.compile import serialize
+    from iswhm_dsl.ac import serialize
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.loader import load
 

@@ -119,7 +119,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
                     derivatives: str = "health", widest_safe: bool = False) -> Artifacts:
     """Compile, verify, bound and render (nothing is written). ``widest_safe``: a q target given without
     its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
-    from iswhm_dsl.compile import serialize
+    from iswhm_dsl.ac import serialize
     from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.codegen import c_render, certificate, telemetry
     from iswhm_dsl.tables.emulate import clamps_of

@@ -21,7 +21,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 
 _IND, _PARAM, _ADD, _MUL, _MAX = (int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL), int(Op.MAX))
 

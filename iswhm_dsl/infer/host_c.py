@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 
 TEMPLATE = Path(__file__).with_name("c") / "ac_host.c"
 FLAGS = ("-std=c99", "-O2", "-shared", "-fPIC", "-Wall", "-Wextra", "-Werror", "-pedantic")

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 
 _REDUCE = {int(Op.ADD): np.add.reduceat, int(Op.MUL): np.multiply.reduceat,
            int(Op.MAX): np.maximum.reduceat}

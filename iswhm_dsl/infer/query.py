@@ -262,7 +262,7 @@ class CompiledModel:
         """The max-product circuit over ``mpe_vars`` (compiled on first use)."""
         with self._lock:
             if self._mpe_circuit is None:
-                from iswhm_dsl.compile.compiler import compile_circuit
+                from iswhm_dsl.ac.compiler import compile_circuit
                 from iswhm_dsl.infer.levels import build_plan
 
                 kwargs = {} if self.max_edges is None else {"max_edges": self.max_edges}
@@ -300,7 +300,7 @@ def compile_model(model: Model, heuristic: str = "auto", max_edges: int | None =
     ``mpe_vars``: the variables the MPE is over (default: the HEALTH variables, else all).
     Errors: E4xx from the compiler (E401 when the predicted size exceeds ``max_edges``).
     """
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
 
     if mpe_vars is not None:
         unknown = [x for x in mpe_vars if x not in model]

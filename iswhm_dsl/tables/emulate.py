@@ -41,7 +41,7 @@ from typing import Mapping
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.targets.base import Target
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)

@@ -63,7 +63,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op, make_circuit
+from iswhm_dsl.ac.circuit import Circuit, Op, make_circuit
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.targets.base import Target
 from iswhm_dsl.tables.work_buffer import DLayout, VLayout, d_layout, v_layout

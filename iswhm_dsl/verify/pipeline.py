@@ -115,7 +115,7 @@ class VerifyContext:
     def _load_circuit(self):
         if self._given is not None:
             return self._validate(self._given)
-        from iswhm_dsl.compile import serialize
+        from iswhm_dsl.ac import serialize
 
         path = self.options.circuit_path
         text = None
@@ -195,7 +195,7 @@ def _compile(model: Model):
     except ModuleNotFoundError as exc:
         if exc.name != "iswhm_dsl.infer.query":
             raise
-        from iswhm_dsl.compile.compiler import compile_circuit
+        from iswhm_dsl.ac.compiler import compile_circuit
 
         return compile_circuit(model)
     return compile_model(model).circuit

@@ -7,7 +7,7 @@ import pytest
 
 from oracles.networks import SPECS, pgmpy_network
 from iswhm_dsl import cli
-from iswhm_dsl.compile import serialize
+from iswhm_dsl.ac import serialize
 
 
 @pytest.fixture

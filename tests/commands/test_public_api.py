@@ -11,7 +11,8 @@ FILESYSTEM = ROOT / "specs" / "examples" / "filesystem.yaml"
 
 def test_compile_is_callable_even_after_its_submodules_are_imported():
     import iswhm_dsl
-    import iswhm_dsl.infer.query  # noqa: F401 - this used to shadow the compile function
+    import iswhm_dsl.ac.compiler  # noqa: F401 - a submodule of the compiler package must not shadow compile()
+    import iswhm_dsl.infer.query  # noqa: F401
 
     compiled = iswhm_dsl.compile(iswhm_dsl.load(FILESYSTEM))
     from_path = iswhm_dsl.compile(str(FILESYSTEM))

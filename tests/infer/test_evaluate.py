@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings, strategies as st
 
 from oracles.circuit_oracles import brute_force, brute_mpe, polynomial_circuit, random_model
-from iswhm_dsl.compile.circuit import Op, make_circuit
+from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.model import Model, Variable
 from iswhm_dsl.infer import batch, evaluate, levels
 

@@ -9,7 +9,7 @@ import pytest
 from oracles.circuit_oracles import polynomial_circuit, random_model
 from oracles.networks import pgmpy_network
 from iswhm_dsl.infer.query import compile_model
-from iswhm_dsl.compile.circuit import Op, make_circuit
+from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.infer import batch, host_c, levels
 

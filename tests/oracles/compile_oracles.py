@@ -8,7 +8,7 @@ from __future__ import annotations
 import itertools
 from fractions import Fraction
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.model import Model, Variable
 
 

@@ -10,7 +10,7 @@ import itertools
 import random
 from fractions import Fraction as F
 
-from iswhm_dsl.compile.circuit import Op, make_circuit
+from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.model import Kind, Model, Variable
 
 

@@ -295,7 +295,7 @@ def test_documented_posteriors_match_the_model(rover):
 
 def test_compiled_circuit_gives_the_same_diagnoses(rover):
     """The arithmetic circuit of the rover (compile + one upward/downward pass) agrees with VE."""
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
     from iswhm_dsl.infer.evaluate import downward, evidence_lambda, marginals, upward
 
     circuit = compile_circuit(rover)

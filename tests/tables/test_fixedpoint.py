@@ -12,7 +12,7 @@ import pytest
 
 from oracles.circuit_oracles import brute_force, random_model
 from oracles.compile_oracles import exact_derivatives
-from iswhm_dsl.compile.compiler import compile_circuit
+from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
 from iswhm_dsl.tables.emulate import FixedPointRuntime, clamps_of, run_batch

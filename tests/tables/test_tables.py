@@ -10,7 +10,7 @@ import pytest
 
 from oracles.networks import ROOT
 from iswhm_dsl.infer.query import compile_model
-from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render
 from iswhm_dsl.tables.emulate import clamps_of

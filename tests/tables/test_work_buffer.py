@@ -16,7 +16,7 @@ from oracles.c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_e
 from oracles.networks import ROOT, pgmpy_network
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
-from iswhm_dsl.compile.circuit import Op, make_circuit
+from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
 from iswhm_dsl.tables.emulate import Plan, clamps_of, downward_raw, run_batch, upward_raw

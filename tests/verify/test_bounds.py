@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 from oracles.circuit_oracles import random_model
 from iswhm_dsl.cli import main
-from iswhm_dsl.compile.compiler import compile_circuit
+from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
 from iswhm_dsl.tables.emulate import Plan, downward_raw, upward_raw

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import sympy
 
-from iswhm_dsl.compile import serialize
-from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.ac import serialize
+from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.verify.analysis import field, field_ve, polynomial
 from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
 from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions
@@ -136,7 +136,7 @@ def test_schwartz_zippel_reports_bound():
 
 @pytest.mark.parametrize("seed", range(6))
 def test_compiled_random_models_accepted_on_both_paths(seed):
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
 
     m = random_model(random.Random(seed), n=6)
     text = serialize.to_json(compile_circuit(m))
@@ -200,7 +200,7 @@ def test_m61_matches_python_ints():
 
 def test_field_circuit_evaluation_equals_exact_values():
     """evaluate_circuit over GF(p) is the image of the exact rational value, for both field kinds."""
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
 
     rng = random.Random(12)
     m = random_model(rng, n=5)
@@ -236,7 +236,7 @@ def test_field_circuit_evaluation_equals_exact_values():
 
 def test_support_is_exact_positivity():
     """Bit-parallel OR/AND positivity equals P(e) > 0 by enumeration, on a model with zeros."""
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
     from iswhm_dsl.model import Variable
 
     a = Variable("A", ("x", "y", "z"), (), ((F(1, 2), F(1, 2), F(0)),))
@@ -262,7 +262,7 @@ def test_support_is_exact_positivity():
 def test_pgmpy_networks_both_paths(name):
     """Compiled circuits of pgmpy's small networks pass on the sympy and the Schwartz-Zippel path."""
     from oracles.networks import pgmpy_network
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
     from iswhm_dsl.loader import load
 
     m = load(pgmpy_network(name))
@@ -280,7 +280,7 @@ def test_pgmpy_networks_both_paths(name):
 def test_no_false_alarms_on_pruned_and_folded_circuits(seed):
     """Zeros and deterministic rows (pruned and folded by the compiler) pass structure and both
     equivalence paths; the same circuit with one parameter changed does not."""
-    from iswhm_dsl.compile.compiler import compile_circuit
+    from iswhm_dsl.ac.compiler import compile_circuit
     from iswhm_dsl.verify.checks.structure import StructureCheck
 
     m = random_model(random.Random(500 + seed), n=7, zeros=True)

@@ -16,9 +16,9 @@ from fractions import Fraction as F
 
 import pytest
 
-from iswhm_dsl.compile import serialize
-from iswhm_dsl.compile.circuit import Op, make_circuit
-from iswhm_dsl.compile.compiler import compile_circuit
+from iswhm_dsl.ac import serialize
+from iswhm_dsl.ac.circuit import Op, make_circuit
+from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
 from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions
 

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Op
+from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.model import Kind, Model
 from iswhm_dsl.codegen.preprocess import Preprocessor, plan_of
 

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.tables.emulate import Plan, mul_others
 from iswhm_dsl.targets.base import FixedTarget, Target
 

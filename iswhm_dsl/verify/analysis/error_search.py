@@ -18,7 +18,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.tables.emulate import run_batch
 from iswhm_dsl.targets.base import Target
 

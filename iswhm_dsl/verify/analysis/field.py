@@ -111,7 +111,7 @@ def _plan(circuit) -> list[_Level]:
     plan = _PLANS.get(circuit)
     if plan is not None:
         return plan
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     ops = circuit.op.tolist()
     offs = circuit.offsets.tolist()
@@ -159,7 +159,7 @@ def evaluate_circuit(circuit, leaf_values: list, p: int, batch: int) -> np.ndarr
     Returns the root's values, shape (batch,). Level by level (nodes of equal height at once), so the
     Python overhead is per level, not per node. MAX nodes have no meaning over a field: ValueError.
     """
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     ar = arith(p)
     n = circuit.n_nodes
@@ -191,7 +191,7 @@ def evaluate_support(circuit, leaf_bits: list, words: int) -> np.ndarray:
     ``leaf_bits[i]``: a (words,) uint64 array for indicators; PARAM leaves are derived from their
     exact value. Returns the root's (words,) bits.
     """
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     n = circuit.n_nodes
     ones = np.uint64(0xFFFFFFFFFFFFFFFF)
@@ -211,7 +211,7 @@ def evaluate_support(circuit, leaf_bits: list, words: int) -> np.ndarray:
 
 def pack_evidence(circuit, n_vars: int, evidence: list[dict[int, int]]) -> tuple[list, int]:
     """Bit-packed indicator values: bit t of word t // 64 is 1 iff evidence t allows that state."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     b = len(evidence)
     words = (b + 63) // 64
@@ -235,7 +235,7 @@ def unpack(bits: np.ndarray, count: int) -> np.ndarray:
 
 def evaluate_float(circuit, leaf_values: list, batch: int) -> np.ndarray:
     """The same level-by-level upward pass in float64 (for magnitudes in reports, not for proofs)."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     values = np.zeros((circuit.n_nodes, batch), dtype=np.float64)
     ops = circuit.op

@@ -1,6 +1,6 @@
 """Reference evaluator of the network polynomial over GF(p): plain variable elimination.
 
-Written independently of the compiler (it does not import ``iswhm_dsl.compile.compiler``): the
+Written independently of the compiler (it does not import ``iswhm_dsl.ac.compiler``): the
 network polynomial f(lambda, theta) = sum_x prod_i lambda_{x_i} theta_{x_i | u_i} (the paper's
 Table 1) is evaluated at given field points by multiplying, per variable, the factor
 lambda_i(x_i) * theta_i(x_i | u_i) and summing variables out in a greedy order (the cheapest of

@@ -43,7 +43,7 @@ def free_entries(circuit, model: Model) -> set[tuple[int, int, int]]:
     it stands for it alone (a node shared by several equal entries forces their exact value).
     Entries no PARAM stands for (pruned zeros, folded ones) keep their exact value.
     """
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     alone: dict[tuple[int, int, int], bool] = {}
     for i in np.flatnonzero(circuit.op == Op.PARAM):
@@ -156,7 +156,7 @@ def circuit_poly(circuit, R: Ring, term_cap: int):
 
     PARAM nodes standing for one free entry become that entry's symbol; others their exact value.
     """
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     n = circuit.n_nodes
     offs, ch = circuit.offsets.tolist(), circuit.children.tolist()

@@ -92,7 +92,7 @@ class BoundsCheck(Check):
 
     # ---- run -----------------------------------------------------------------------------------
     def run(self, ctx: VerifyContext) -> list[Finding]:
-        from iswhm_dsl.compile.circuit import Op
+        from iswhm_dsl.ac.circuit import Op
         from iswhm_dsl.model import Kind
         from iswhm_dsl.tables.emulate import clamps_of
         from iswhm_dsl.targets.base import get_target

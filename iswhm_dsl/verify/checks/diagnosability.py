@@ -193,7 +193,7 @@ class DiagnosabilityCheck(Check):
 
 def _evaluate(c, model, evidence: list[dict[int, int]]) -> list[np.ndarray]:
     """f(lambda(e)) for every evidence set, once per prime, in chunks."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     res = [[] for _ in PRIMES]
     ind = np.flatnonzero(c.op == Op.INDICATOR)
@@ -219,7 +219,7 @@ def _evaluate(c, model, evidence: list[dict[int, int]]) -> list[np.ndarray]:
 
 def _float_marginals(c, model, base, ks, obs) -> dict[int, np.ndarray]:
     """Per hypothesis, P(O_i = a | h, clamps) for every observable state, in float64 (magnitudes only)."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     singles = [(i, a) for i in obs for a in range(model.variables[i].card)]
     evid = [dict(base[k]) for k in ks]

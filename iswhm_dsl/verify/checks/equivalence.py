@@ -47,7 +47,7 @@ class EquivalenceCheck(Check):
         model = ctx.model
         opts = ctx.options
         file = ctx.options.circuit_path
-        from iswhm_dsl.compile.circuit import Op
+        from iswhm_dsl.ac.circuit import Op
 
         if np.any(c.op == Op.MAX):
             return [self.finding("ISW504", "the circuit has MAX nodes; equivalence is defined for sum-product "
@@ -207,7 +207,7 @@ def _localise(model, c, order, p, rng, trials: int = 2) -> list[str]:
         owner = np.append(np.repeat(np.asarray(probe), trials), -1)
         for v in range(n):
             lam[v][owner != v] = 1
-        from iswhm_dsl.compile.circuit import Op
+        from iswhm_dsl.ac.circuit import Op
 
         for i in np.flatnonzero(c.op == Op.INDICATOR):
             leaf[i] = lam[int(c.ind_var[i])][:, int(c.ind_state[i])].copy()
@@ -223,7 +223,7 @@ def _localise(model, c, order, p, rng, trials: int = 2) -> list[str]:
 
 def _random_point(model, c, free, rng, p, k):
     """Random lambdas for every indicator, random thetas for free entries, exact values elsewhere."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     lam = []
     for var in model.variables:
@@ -266,7 +266,7 @@ assert field.P61 < 2 ** 64           # residues fit the uint64 arrays above
 
 def _circuit_degree(c, free) -> int:
     """Upper bound on the total degree of the circuit polynomial (leaf 1 if a symbol, MUL sums, ADD max)."""
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
 
     deg = [0] * c.n_nodes
     offs, ch, ops = c.offsets.tolist(), c.children.tolist(), c.op.tolist()

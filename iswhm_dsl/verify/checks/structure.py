@@ -59,7 +59,7 @@ class StructureCheck(Check):
             return out
         model = ctx.model
         file = ctx.options.circuit_path
-        from iswhm_dsl.compile.circuit import Op
+        from iswhm_dsl.ac.circuit import Op
 
         n = c.n_nodes
         ops = c.op.tolist()                 # plain ints: enum lookups in a per-node loop are slow
@@ -135,7 +135,7 @@ class StructureCheck(Check):
 
     def _params(self, c, model, reach, file, counts, ctx) -> list[Finding]:
         """PARAM nodes against the CPTs: values exact, entries existing, every entry covered once."""
-        from iswhm_dsl.compile.circuit import Op
+        from iswhm_dsl.ac.circuit import Op
 
         out: list[Finding] = []
         covered: dict[tuple[int, int, int], int] = {}

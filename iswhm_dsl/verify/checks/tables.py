@@ -140,7 +140,7 @@ class TablesCheck(Check):
 
     # ---- parse back, compare, rebuild, equivalence, bounds ---------------------------------------
     def _rebuild(self, ctx: VerifyContext, directory: Path, cert: dict, facts: dict) -> list[Finding]:
-        from iswhm_dsl.compile import serialize
+        from iswhm_dsl.ac import serialize
         from iswhm_dsl.errors import IswhmError
         from iswhm_dsl.codegen import c_render
         from iswhm_dsl.tables.layout import build_tables, circuit_of, first_difference
@@ -276,7 +276,7 @@ def _params_from(shipped, parsed):
     rounding, else the raw word's own value (so a changed constant changes the rebuilt circuit)."""
     import numpy as np
 
-    from iswhm_dsl.compile.circuit import Op
+    from iswhm_dsl.ac.circuit import Op
     from iswhm_dsl.tables.layout import same_word
 
     nodes = np.flatnonzero(shipped.op == Op.PARAM).tolist()

@@ -24,7 +24,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op, make_circuit
+from iswhm_dsl.ac.circuit import Circuit, Op, make_circuit
 from iswhm_dsl.errors import CircuitError, Span
 
 FORMAT = "iswhm-ac/1"

@@ -1,7 +1,7 @@
 """Compile a Model to an arithmetic circuit by variable elimination over symbolic factors.
 
 A factor is a scope (variable indices) and a NumPy table of node ids (or the ZERO/ONE sentinels of
-:mod:`iswhm_dsl.compile.builder`). Each CPT starts as a factor of its parameters; a variable's
+:mod:`iswhm_dsl.ac.builder`). Each CPT starts as a factor of its parameters; a variable's
 indicators join the products of one elimination step (its own, or an earlier one that builds
 products anyway, see :func:`indicator_hosts`), so theta*lambda products cost nothing extra.
 Eliminating X multiplies every factor mentioning X entry by entry (one flat MUL per non-zero
@@ -16,9 +16,9 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
-from iswhm_dsl.compile.builder import ONE, ZERO, Builder
-from iswhm_dsl.compile.circuit import Circuit, Op
-from iswhm_dsl.compile.order import CHOICES, Order, bucket_steps, candidate_orders, elimination_order, explicit_order
+from iswhm_dsl.ac.builder import ONE, ZERO, Builder
+from iswhm_dsl.ac.circuit import Circuit, Op
+from iswhm_dsl.ac.order import CHOICES, Order, bucket_steps, candidate_orders, elimination_order, explicit_order
 from iswhm_dsl.errors import CircuitError
 
 

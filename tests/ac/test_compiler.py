@@ -14,10 +14,10 @@ from hypothesis import strategies as st
 
 from oracles.compile_oracles import (brute_max, brute_probability, chain, exact_derivatives, exact_value, joint_table,
                              random_model)
-from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.compile.compiler import choose_order, compile_circuit
-from iswhm_dsl.compile.order import HEURISTICS
-from iswhm_dsl.compile.serialize import to_json
+from iswhm_dsl.ac.circuit import Op
+from iswhm_dsl.ac.compiler import choose_order, compile_circuit
+from iswhm_dsl.ac.order import HEURISTICS
+from iswhm_dsl.ac.serialize import to_json
 from iswhm_dsl.errors import CircuitError
 
 F = Fraction
@@ -187,9 +187,9 @@ def test_compiling_twice_gives_identical_json():
 
 
 def test_output_does_not_depend_on_hash_seed(tmp_path):
-    script = ("import sys; sys.path.insert(0, 'tests'); sys.path.insert(0, 'tests/compile');"
-              "from test_compiler import darwiche_model; from iswhm_dsl.compile.compiler import compile_circuit;"
-              "from iswhm_dsl.compile.serialize import to_json; sys.stdout.write(to_json(compile_circuit(darwiche_model())))")
+    script = ("import sys; sys.path.insert(0, 'tests'); sys.path.insert(0, 'tests/ac');"
+              "from test_compiler import darwiche_model; from iswhm_dsl.ac.compiler import compile_circuit;"
+              "from iswhm_dsl.ac.serialize import to_json; sys.stdout.write(to_json(compile_circuit(darwiche_model())))")
     root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
     outs = [subprocess.run([sys.executable, "-c", script], cwd=root, capture_output=True, text=True, check=True,
                            env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")]
@@ -277,7 +277,7 @@ def test_bad_cpt_values_are_refused_without_traceback():
 
 
 def test_big_clusters_built_in_slices_give_the_same_circuit(monkeypatch):
-    import iswhm_dsl.compile.compiler as compiler
+    import iswhm_dsl.ac.compiler as compiler
 
     model = chain(("A", ("a0", "a1", "a2"), (), [("0.2", "0.5", "0.3")]),
                   ("B", ("b0", "b1"), ("A",), [("0.1", "0.9"), ("1", "0"), ("0.4", "0.6")]),

@@ -15,7 +15,7 @@ from typing import Sequence
 
 import numpy as np
 
-from iswhm_dsl.compile.circuit import Circuit, Op
+from iswhm_dsl.ac.circuit import Circuit, Op
 
 ZERO = -1
 ONE = -2

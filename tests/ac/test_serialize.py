@@ -11,9 +11,9 @@ from pathlib import Path
 import pytest
 
 from oracles.compile_oracles import exact_value
-from iswhm_dsl.compile.circuit import Op
-from iswhm_dsl.compile.compiler import compile_circuit
-from iswhm_dsl.compile.serialize import circuit_arrays_equal, from_json, to_json, write_ace
+from iswhm_dsl.ac.circuit import Op
+from iswhm_dsl.ac.compiler import compile_circuit
+from iswhm_dsl.ac.serialize import circuit_arrays_equal, from_json, to_json, write_ace
 from iswhm_dsl.errors import CircuitError
 from test_compiler import darwiche_model
 
