@@ -257,7 +257,7 @@ class Bfp32(CTarget):
 
     def ops(self) -> str:
         # 32-bit forms of the contract's 64-bit mul and add (equal on normalised operands; the proof is in
-        # docs/tables.md and tests/test_c_arith.py checks them against the Python twin). always_inline under
+        # docs/tables.md and tests/targets/test_c_arith.py checks them against the Python twin). always_inline under
         # GNU C: called, the 8-byte struct would be returned through memory (AAPCS).
         return """#if defined(__GNUC__)
 #define ISWHM_WORD_OP static inline __attribute__((always_inline))

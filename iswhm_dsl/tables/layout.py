@@ -272,7 +272,7 @@ class Tables:
           mul(b, c) = the reduced suf_0, so other_0 = the reduced other_0). The terms come in the same order, so
           every d[c_j] receives the same words in the same order. A reduced node of one child x: other =
           ONE (lambda alone), the term mul(d, ONE) = d: x gets d itself, like an ADD node's term.
-        tests/test_tables.py checks both cases against the emulation's own folds."""
+        tests/tables/test_tables.py checks both cases against the emulation's own folds."""
         if self.op[i] != _MUL:
             return None
         need = self.needs_cached()

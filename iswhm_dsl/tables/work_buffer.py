@@ -18,7 +18,7 @@ slots assigned by liveness at table generation (docs/tables.md, "Work buffer"):
   no slot is ever cleared.
 
 Free slots are handed out smallest first, so the layout is a pure function of the schedule
-(tests/test_work_buffer.py replays the generated schedules on slot numbers: every read finds the
+(tests/tables/test_work_buffer.py replays the generated schedules on slot numbers: every read finds the
 value it expects, so no live value is ever overwritten).
 """
 from __future__ import annotations

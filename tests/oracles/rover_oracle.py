@@ -72,7 +72,7 @@ def brute_marginal(model: Model, evidence: dict[str, str], query: str) -> dict[s
 
 # ---- the scenarios' evidence patterns ------------------------------------------------------------
 
-# The evidence the simulated ISWHM task produces (tests/test_scenarios.py checks that each
+# The evidence the simulated ISWHM task produces (tests/nxt_sim/test_scenarios.py checks that each
 # simulated scenario shows exactly this pattern when its culprit is detected): driving with
 # logging on, obstacle far, touch idle, rotation sensors positive, battery under load, software
 # sensors ok, accelerometers zero (500 ms mean) and quiet (no sample beyond +-45 counts); each

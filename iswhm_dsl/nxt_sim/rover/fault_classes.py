@@ -1,7 +1,7 @@
 """Which HEALTH node a fault should pull below 0.5: the ground truth a diagnosis is scored against.
 
 One table for every fault kind of :mod:`iswhm_dsl.nxt_sim.rover.faults`, the same mapping the scenario specs
-state in their ``expect: culprit:`` (tests/test_campaign.py checks every spec against it). Only
+state in their ``expect: culprit:`` (tests/nxt_sim/test_campaign.py checks every spec against it). Only
 the scorer reads it; the health model never does.
 
 >>> from iswhm_dsl.nxt_sim.rover.faults import Fault
