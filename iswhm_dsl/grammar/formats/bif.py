@@ -51,6 +51,7 @@ class _Parser:
         self.notes: list[Diagnostic] = []
         self.network = ""
         self.declared: dict[str, dict] = {}  # name -> Variable fields
+        self.net_meta: dict = {}  # iswhm_network, iswhm_description, iswhm_telemetry_bits
         self.blocks: dict[str, _Block] = {}
 
     # ---- token helpers -------------------------------------------------------------------------
@@ -157,8 +158,11 @@ class _Parser:
         while not self.at("}"):
             if self.kind == "word" and self.text.lower() == "property":
                 start = self.pos + len(self.text)
+                pspan = self.here()
                 self.advance()
-                self.raw_until_semicolon(start, text)
+                key, eq, value = self.raw_until_semicolon(start, text).strip().partition("=")
+                if eq and key.strip().lower().startswith("iswhm_"):
+                    c.apply_network_meta(self.net_meta, key, c.unquote(value, pspan, SYNTAX), pspan, SYNTAX)
             else:
                 raise self.fail("expected 'property' or '}' in the network block")
         self.advance()
@@ -186,7 +190,7 @@ class _Parser:
                     raw = string_value(raw)
                 key, _, value = raw.partition("=")
                 value = c.unquote(value, pspan, SYNTAX)
-                if not c.apply_meta(fields, key, value, pspan, SYNTAX):
+                if not c.apply_peer_meta(fields, key, value, pspan, SYNTAX):
                     props[key.strip()] = value
             else:
                 raise self.fail(f"expected 'type', 'property' or '}}' in variable {name!r}")
@@ -194,7 +198,9 @@ class _Parser:
         if "states" not in fields:
             raise SpecError.at(SYNTAX, f"variable {name!r} has no 'type discrete [ n ] {{ ... }};' line",
                                span)
-        fields["attrs"] = {"bif_properties": props} if props else {}
+        fields.setdefault("attrs", {})
+        if props:
+            fields["attrs"]["bif_properties"] = props
         self.declared[name] = fields
 
     def parse_type(self, var: str) -> tuple[str, ...]:
@@ -288,7 +294,7 @@ class _Parser:
                                    f"add 'probability ( {name} ) {{ table ...; }}'")
             cpt, row_spans = self.cpt(fields, block)
             variables.append(Variable(parents=tuple(block.parents), cpt=cpt, row_spans=row_spans, **fields))
-        return c.finish(variables, self.network, self.path, self.notes)
+        return c.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
 
     def cpt(self, fields: dict, block: _Block) -> tuple[tuple, tuple]:
         name, card = fields["name"], len(fields["states"])
@@ -355,33 +361,51 @@ def parse(text: str, path: str) -> Model:
 
 
 # ---- writing ---------------------------------------------------------------------------------------
-def _name(text: str) -> str:
-    return text if _BARE.fullmatch(text) else c.quote(text)
+def cells(var: Variable, rows, decimal_digits: int | None, cache: dict) -> tuple[list[list[str]], str]:
+    """Row texts and the iswhm_exact text: shortest float decimals (default) or ``decimal_digits``."""
+    if decimal_digits is None:
+        return c.peer_cells(var, rows, cache)
+    num = cache.setdefault("num", c.number_writer(decimal_digits))
+    return [[num(x) for x in row] for row in rows], ""
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """BIF text for ``model``: exact values, metadata as ``property`` lines, roots as ``table``."""
-    num = c.number_writer(decimal_digits)
-
-    out = ["// written by iswhm: exact values; kinds and other metadata are property lines",
-           f"network {_name(model.name or 'model')} {{", "}"]
+    """BIF text for ``model`` that pgmpy and pyAgrum read: bare identifiers (a name that is not one is
+    written as one, the real name kept in ``property iswhm_name``), decimals that read back as the
+    nearest float, and iswhm's exact values and metadata in ``property`` lines peers skip."""
+    names = [v.name for v in model.variables]
+    ids = dict(zip(names, c.peer_names(names)))
+    states = {v.name: c.peer_names(v.states, c.PEER_STATE) for v in model.variables}
+    net = c.peer_names([model.name or "model"])[0]
+    cache: dict = {}
+    out = ["// written by iswhm: decimals for every reader; exact values, real names and metadata are "
+           "iswhm_* properties", f"network {net} {{"]
+    out += [f'  property {key} = "{value}";' for key, value in c.network_meta(model, net)]
+    out.append("}")
+    tables = {}
     for var in model.variables:
-        out.append(f"variable {_name(var.name)} {{")
-        out.append(f"  type discrete [ {var.card} ] {{ {', '.join(_name(s) for s in var.states)} }};")
-        for key, value in c.meta_pairs(var):
-            text = value if key in ("kind", "deterministic") else c.quote(value)
+        texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
+        tables[var.name] = texts
+        out.append(f"variable {ids[var.name]} {{")
+        out.append(f"  type discrete [ {var.card} ] {{ {', '.join(states[var.name])} }};")
+        pairs = c.peer_meta(var, states[var.name], ids[var.name])
+        if exact:
+            pairs.append(("iswhm_exact", exact))
+        for key, value in pairs:
+            text = value if key in ("kind", "deterministic") else f'"{value}"'
             out.append(f"  property {key} = {text};")
         out.append("}")
     for var in model.variables:
-        head = _name(var.name)
+        head = ids[var.name]
         if var.parents:
-            head += " | " + ", ".join(_name(p) for p in var.parents)
+            head += " | " + ", ".join(ids.get(p, p) for p in var.parents)
         out.append(f"probability ( {head} ) {{")
-        rows = c.rows_to_write(var)
+        rows = tables[var.name]
         if not var.parents:
-            out.append("  table " + ", ".join(num(x) for x in (rows[0] if rows else ())) + ";")
+            out.append("  table " + ", ".join(rows[0] if rows else ()) + ";")
         else:
-            for config, row in zip(model.parent_configs(var), rows):
-                out.append(f"  ({', '.join(_name(s) for s in config)}) " + ", ".join(num(x) for x in row) + ";")
+            parent_states = [states.get(p) or list(model[p].states) for p in var.parents]
+            for config, row in zip(itertools.product(*parent_states), rows):
+                out.append(f"  ({', '.join(config)}) " + ", ".join(row) + ";")
         out.append("}")
     return "\n".join(out) + "\n"
