@@ -159,6 +159,7 @@ CODES: dict[str, str] = {
     "E313": "declared CPT over the 5,000,000-entry import limit",
     "W330": "name with white space renamed",
     "W331": "UAI read in pgmpy's layout",
+    "W332": "convert: the output format cannot hold part of the model (listed; dropped)",
     "E400": "invalid circuit",
     "E401": "compile would exceed --max-edges",
     "E402": "circuit file is not valid JSON",

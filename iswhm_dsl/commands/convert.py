@@ -58,6 +58,9 @@ def run(args: argparse.Namespace) -> int:
     model = load(args.input)
     for diag in model.warnings:
         print(diag.format(), file=sys.stderr)
+    losses = getattr(sys.modules.get(write.__module__), "losses", None)  # what OUT's format drops
+    for diag in losses(model) if losses else ():
+        print(diag.format(), file=sys.stderr)
     atomic_write(args.output, encode(args.output, write(model)))
     print(f"wrote {args.output}: {len(model)} variables")
     return 0

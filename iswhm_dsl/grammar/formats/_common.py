@@ -527,3 +527,35 @@ def restore_peer_names(variables: list[Variable], code: str) -> list[Variable]:
             var = replace(var, attrs=attrs)
         out.append(var)
     return out
+
+
+def losses(model: Model, fmt: str, names: bool, meta: bool, exact: bool) -> list[Diagnostic]:
+    """One W332 warning listing what writing ``model`` as ``fmt`` drops (``iswhm convert`` prints it)."""
+    lost = []
+    if names and any(v.name != f"var_{i}" or v.states != tuple(str(k) for k in range(v.card))
+                     for i, v in enumerate(model.variables)):
+        lost.append("variable and state names (UAI numbers them var_0, ... and 0, 1, ...)")
+    if meta:
+        for what, test in (("kinds", lambda v: v.kind is not None), ("instances", lambda v: v.instance is not None),
+                           ("clamps", lambda v: v.clamp is not None), ("deterministic flags", lambda v: v.deterministic),
+                           ("descriptions", lambda v: bool(v.description)),
+                           ("evidence mappings", lambda v: v.attrs.get("evidence") is not None),
+                           ("flight rules", lambda v: bool(v.attrs.get("rule")))):
+            hit = [v.name for v in model.variables if test(v)]
+            if hit:
+                lost.append(f"{what} of {len(hit)} variable(s) ({', '.join(hit[:3])}{', ...' if len(hit) > 3 else ''})")
+        if model.description:
+            lost.append("the model description")
+        if model.telemetry_bits is not None:
+            lost.append("telemetry_bits")
+    if exact:
+        n = sum(1 for v in model.variables for row in rows_to_write(v) for x in row
+                if number_or_none(peer_number(x)) != x)
+        if n:
+            lost.append(f"the exact value of {n} CPT entr{'y' if n == 1 else 'ies'} without a float-exact "
+                        "decimal (written as the nearest float's shortest decimal)")
+    if not lost:
+        return []
+    return [warning("W332", f"{fmt} cannot hold " + "; ".join(lost) + ": they are dropped",
+                    Span(model.source or model.name or "model"),
+                    "write .yaml, .iswhm, .bif, .net or .xmlbif to keep everything")]

@@ -34,6 +34,7 @@ class _Parser:
         self.kind, self.text, self.pos = self._next()
         self.notes: list[Diagnostic] = []
         self.network = ""
+        self.net_meta: dict = {}
         self.nodes: dict[str, dict] = {}  # Hugin identifier -> Variable fields
         self.potentials: dict[str, tuple] = {}  # child id -> (parent ids, parent spans, data, spans)
 
@@ -126,7 +127,10 @@ class _Parser:
             if low == "net":
                 self.punct("{")
                 attrs = self.attributes("the net block")
-                self.network = self.network or _text(attrs.get("iswhm_network") or attrs.get("name"))
+                for key in ("iswhm_network", "iswhm_description", "iswhm_telemetry_bits"):
+                    if key in attrs:
+                        c.apply_network_meta(self.net_meta, key, _text(attrs[key]), attrs[key][1], SYNTAX)
+                self.network = self.network or _text(attrs.get("name"))
             elif low == "class":
                 if depth:
                     raise SpecError.at("E311", "nested classes are not supported", span)
@@ -159,7 +163,7 @@ class _Parser:
         self.punct("{")
         attrs = self.attributes(f"node {ident!r}")
         fields: dict = {"span": span}
-        name = _text(attrs.get("iswhm_name")) or ident
+        name = c.unpct(_text(attrs.get("iswhm_name")), span, SYNTAX) or ident
         fields["name"] = c.clean_name(name, "node", span, self.notes)
         states_value = attrs.get("states") or attrs.get("state_values")
         if states_value is None:
@@ -172,12 +176,16 @@ class _Parser:
         extra = {}
         for key, (value, vspan) in attrs.items():
             if key.startswith("iswhm_") and key not in ("iswhm_name", "iswhm_network"):
-                if not c.apply_meta(fields, key[len("iswhm_"):], _text((value, vspan)), vspan, SYNTAX):
+                text = _text((value, vspan))
+                if key in ("iswhm_kind", "iswhm_deterministic"):
+                    c.apply_meta(fields, key[len("iswhm_"):], text, vspan, SYNTAX)
+                elif not c.apply_peer_meta(fields, key, text, vspan, SYNTAX) or key not in c.PEER_KEYS + (
+                        "iswhm_instance", "iswhm_clamp", "iswhm_description"):
                     raise SpecError.at(SYNTAX, f"unknown attribute {key!r}", vspan,
-                                       "iswhm_ attributes are kind, instance, clamp, deterministic, description")
+                                       "iswhm_ attributes are " + ", ".join(k[6:] for k in c.PEER_KEYS))
             elif key == "label" and isinstance(value, str):
                 extra["label"] = value
-        fields["attrs"] = extra
+        fields.setdefault("attrs", {}).update(extra)
         self.nodes[ident] = fields
 
     def parse_potential(self) -> None:
@@ -239,7 +247,7 @@ class _Parser:
             spans = tuple(self.lines.span(offsets[r * card]) if offsets[r * card] >= 0 else dspan
                           for r in range(n_rows))
             variables.append(Variable(parents=names, cpt=cpt, row_spans=spans, **fields))
-        return c.finish(variables, self.network, self.path, self.notes)
+        return c.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
 
 
 def _text(entry) -> str:
@@ -285,14 +293,14 @@ def parse(text: str, path: str) -> Model:
 # ---- writing ---------------------------------------------------------------------------------------
 def identifiers(model: Model) -> dict[str, str]:
     """Variable name -> Hugin identifier: the name itself when it is one, else a unique sanitised form."""
-    taken = {v.name for v in model.variables if _IDENT.fullmatch(v.name)}
+    taken = {v.name for v in model.variables if _IDENT.fullmatch(v.name) and v.name.lower() not in c.RESERVED}
     out: dict[str, str] = {}
     for v in model.variables:
-        if _IDENT.fullmatch(v.name):
+        if _IDENT.fullmatch(v.name) and v.name.lower() not in c.RESERVED:
             out[v.name] = v.name
             continue
         base = re.sub(r"[^A-Za-z0-9_]", "_", v.name)
-        if not base or not (base[0].isalpha() or base[0] == "_"):
+        if not base or not (base[0].isalpha() or base[0] == "_") or base.lower() in c.RESERVED:
             base = "n_" + base
         ident, k = base, 2
         while ident in taken:
@@ -302,12 +310,11 @@ def identifiers(model: Model) -> dict[str, str]:
     return out
 
 
-def _data(model: Model, var: Variable, num) -> str:
+def _data(model: Model, var: Variable, rows: list[list[str]]) -> str:
     """``( ... )`` with one group per first-parent state, ..., one row per configuration."""
     cards = [model[p].card for p in var.parents]
-    rows = c.rows_to_write(var)
     if not cards:
-        return "(" + " ".join(num(x) for x in rows[0]) + ")" if rows else "()"
+        return "(" + " ".join(rows[0]) + ")" if rows else "()"
     parts = ["("]
     for r, row in enumerate(rows):
         digits, rest = [], r
@@ -319,27 +326,38 @@ def _data(model: Model, var: Variable, num) -> str:
         closes = sum(1 for j in range(1, len(cards)) if all(d == cards[i] - 1 for i, d in enumerate(digits)
                                                             if i >= j))
         indent = "\n         " if r else ""
-        parts.append(indent + "(" * opens + "(" + " ".join(num(x) for x in row) + ")" + ")" * closes)
+        parts.append(indent + "(" * opens + "(" + " ".join(row) + ")" + ")" * closes)
     parts.append(")")
     return "".join(parts)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """Hugin .net text for ``model``: exact values, metadata as ``iswhm_*`` node attributes."""
-    num = c.number_writer(decimal_digits)
+    """Hugin .net text that pgmpy and pyAgrum read: identifiers for node names, peer-safe state names,
+    shortest float decimals; iswhm's exact values, real names and metadata as ``iswhm_*`` attributes
+    (percent-encoded text, no backslash escapes)."""
+    from iswhm_dsl.grammar.formats.bif import cells
 
     ids = identifiers(model)
-    out = ["% written by iswhm: exact values; kinds and other metadata are iswhm_* attributes",
-           "net", "{", f"    iswhm_network = {c.quote(model.name or 'model')};", "}"]
+    cache: dict = {}
+    out = ["% written by iswhm: decimals for every reader; exact values and metadata are iswhm_* attributes",
+           "net", "{"]
+    out += [f'    {key} = "{value}";' for key, value in c.network_meta(model, "")]
+    out.append("}")
+    tables = {}
     for var in model.variables:
-        out += ["", f"node {ids[var.name]}", "{", f"    label = {c.quote(var.name)};",
-                "    states = (" + " ".join(c.quote(s) for s in var.states) + ");"]
-        if ids[var.name] != var.name:
-            out.append(f"    iswhm_name = {c.quote(var.name)};")
-        for key, value in c.meta_pairs(var):
-            out.append(f"    iswhm_{key} = {c.quote(value)};")
+        texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
+        tables[var.name] = texts
+        states = c.peer_names(var.states, c.PEER_STATE)
+        out += ["", f"node {ids[var.name]}", "{", f'    label = "{c.pct(var.name)}";',
+                "    states = (" + " ".join(f'"{s}"' for s in states) + ");"]
+        pairs = c.peer_meta(var, states, ids[var.name])
+        if exact:
+            pairs.append(("iswhm_exact", exact))
+        for key, value in pairs:
+            key = key if key.startswith("iswhm_") else "iswhm_" + key
+            out.append(f'    {key} = "{value}";')
         out.append("}")
     for var in model.variables:
         head = ids[var.name] + " |" + "".join(" " + ids[p] for p in var.parents)
-        out += ["", f"potential ({head})", "{", f"    data = {_data(model, var, num)};", "}"]
+        out += ["", f"potential ({head})", "{", f"    data = {_data(model, var, tables[var.name])};", "}"]
     return "\n".join(out) + "\n"

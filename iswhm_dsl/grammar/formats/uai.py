@@ -146,7 +146,7 @@ def _valid(rows) -> bool:
 def write(model: Model, decimal_digits: int | None = None) -> str:
     """UAI ``BAYES`` text: variables in model order, one factor per variable (parents, then the child).
     Names and state names are not representable in UAI and are lost."""
-    num = c.number_writer(decimal_digits)
+    num = c.number_writer(decimal_digits) if decimal_digits is not None else c.peer_number
     index = {v.name: i for i, v in enumerate(model.variables)}
     out = ["BAYES", str(len(model)), " ".join(str(v.card) for v in model.variables), str(len(model))]
     for v in model.variables:
@@ -158,3 +158,8 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         out += [" " + " ".join(num(x) for x in row) for row in c.rows_to_write(v)]
         out.append("")
     return "\n".join(out)
+
+
+def losses(model: Model) -> list:
+    """What a UAI file cannot hold of ``model`` (one W332 warning naming it; empty when nothing)."""
+    return c.losses(model, "UAI", names=True, meta=True, exact=True)

@@ -149,10 +149,12 @@ def parse(text: str, path: str) -> Model:
             if not prop.text.strip():
                 continue
             key, eq, value = prop.text.partition("=")
-            if eq and c.apply_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
+            if eq and c.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
                 continue
             props[key.strip()] = value.strip()
-        fields["attrs"] = {"xmlbif_properties": props} if props else {}
+        fields.setdefault("attrs", {})
+        if props:
+            fields["attrs"]["xmlbif_properties"] = props
         declared[name] = fields
     definitions: dict[str, tuple[_Element, list[str]]] = {}
     for el in network.all("DEFINITION") + network.all("PROBABILITY"):
@@ -192,27 +194,39 @@ def parse(text: str, path: str) -> Model:
         cpt = tuple(tuple(values[r * card:(r + 1) * card]) for r in range(n_rows))
         row_spans = tuple(spans[r * card] if card else table.span for r in range(n_rows))
         variables.append(Variable(parents=tuple(parents), cpt=cpt, row_spans=row_spans, **fields))
-    return c.finish(variables, net_name, path, notes)
+    net_meta: dict = {}
+    for prop in network.all("PROPERTY"):
+        key, eq, value = prop.text.partition("=")
+        if eq and key.strip().lower().startswith("iswhm_"):
+            c.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
+    return c.finish(variables, net_name, path, notes, CODE, net_meta)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """XMLBIF 0.3 text for ``model``: exact values, metadata as ``PROPERTY`` elements."""
-    num = c.number_writer(decimal_digits)
+    """XMLBIF 0.3 text that pgmpy and pyAgrum read: shortest float decimals, every ``PROPERTY`` one
+    ``key = value`` (pgmpy splits it at '='), iswhm's exact values and metadata percent-encoded."""
+    from iswhm_dsl.grammar.formats.bif import cells
 
-    out = ['<?xml version="1.0" encoding="UTF-8"?>', "<!-- written by iswhm: exact values -->",
+    cache: dict = {}
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           "<!-- written by iswhm: decimals for every reader; exact values and metadata are iswhm_* properties -->",
            '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{escape(model.name or 'model')}</NAME>"]
+    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in c.network_meta(model)]
+    tables = {}
     for var in model.variables:
+        texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
+        tables[var.name] = texts
         out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{escape(var.name)}</NAME>"]
         out += [f"    <OUTCOME>{escape(s)}</OUTCOME>" for s in var.states]
-        for key, value in c.meta_pairs(var):
-            text = value if key in ("kind", "deterministic") else c.quote(value)
-            out.append(f"    <PROPERTY>{escape(key)} = {escape(text)}</PROPERTY>")
+        pairs = c.peer_meta(var)
+        if exact:
+            pairs.append(("iswhm_exact", exact))
+        out += [f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in pairs]
         out.append("  </VARIABLE>")
     for var in model.variables:
         out += ["  <DEFINITION>", f"    <FOR>{escape(var.name)}</FOR>"]
         out += [f"    <GIVEN>{escape(p)}</GIVEN>" for p in var.parents]
-        out.append("    <TABLE>" + " ".join(num(x) for row in c.rows_to_write(var) for x in row) + "</TABLE>")
+        out.append("    <TABLE>" + " ".join(x for row in tables[var.name] for x in row) + "</TABLE>")
         out.append("  </DEFINITION>")
     out += ["</NETWORK>", "</BIF>"]
     return "\n".join(out) + "\n"
-
