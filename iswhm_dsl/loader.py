@@ -22,6 +22,7 @@ FORMATS: dict[str, str] = {
     ".net": "iswhm_dsl.grammar.formats.net",
     ".xmlbif": "iswhm_dsl.grammar.formats.xmlbif",
     ".xml": "iswhm_dsl.grammar.formats.xmlbif",
+    ".bifxml": "iswhm_dsl.grammar.formats.xmlbif",  # pyAgrum's extension for XMLBIF
     ".uai": "iswhm_dsl.grammar.formats.uai",
 }
 

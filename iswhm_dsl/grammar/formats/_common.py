@@ -22,6 +22,15 @@ from iswhm_dsl.numbers import format_fraction, is_finite_decimal
 
 # Rows whose sum is off from 1 by no more than this are renormalised exactly (with a warning).
 ROUNDING_TOLERANCE = Fraction(1, 10**6)
+# ... or, for a variable with many states, by half a unit in the sixth decimal place per entry:
+# networks printed to six significant digits (aGrUM's Munin1: 19 states summing to 0.99999897)
+# carry that much rounding. A row of n entries may be off by max(1e-6, n * 5e-7).
+ROUNDING_PER_ENTRY = Fraction(5, 10**7)
+
+
+def rounding_tolerance(card: int) -> Fraction:
+    """How far from 1 a row of ``card`` printed entries may sum and still be renormalised (W211)."""
+    return max(ROUNDING_TOLERANCE, card * ROUNDING_PER_ENTRY)
 # Decimal exponents beyond this are refused: 1e999999999 would take minutes to build exactly.
 MAX_EXPONENT = 400
 MAX_DIGITS = 400
@@ -170,7 +179,7 @@ def finish(variables: Iterable[Variable], name: str, path: str, notes: list[Diag
         if all(_sums_to_one(row) for row in var.cpt):
             out.append(var)
             continue
-        fixed, more = normalise_rows(var, ROUNDING_TOLERANCE)
+        fixed, more = normalise_rows(var, rounding_tolerance(var.card))
         if more:
             source = {r: row for r, (row, new) in enumerate(zip(var.cpt, fixed.cpt)) if row != new}
             fixed = with_attrs(fixed, {"source_rows": source})

@@ -20,7 +20,9 @@ from iswhm_dsl.grammar.formats import _common as c
 from iswhm_dsl.model import Model, Variable
 
 CODE = "E304"
-_TOKEN = re.compile(r"\S+")
+# A word, or a '#' comment to the end of the line (aGrUM's UAI writer emits them; pgmpy and
+# pyAgrum skip them).
+_TOKEN = re.compile(r"#[^\n]*|[^\s#]+")
 _INT = re.compile(r"[0-9]{1,12}")
 
 
@@ -28,7 +30,7 @@ class _Reader:
     def __init__(self, text: str, path: str) -> None:
         self.path = path
         self.lines = c.Lines(text, path)
-        self.toks = [(m.group(), m.start()) for m in _TOKEN.finditer(text)]
+        self.toks = [(m.group(), m.start()) for m in _TOKEN.finditer(text) if not m.group().startswith("#")]
         self.i = 0
 
     def span(self, i: int | None = None) -> Span:
@@ -140,7 +142,7 @@ def _pgmpy(scope: list[int], values: list[Fraction], cards: list[int]):
 
 def _valid(rows) -> bool:
     return all(x >= 0 for row in rows for x in row) and all(
-        abs(sum(row, Fraction(0)) - 1) <= c.ROUNDING_TOLERANCE for row in rows)
+        abs(sum(row, Fraction(0)) - 1) <= c.rounding_tolerance(len(row)) for row in rows)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:

@@ -77,9 +77,9 @@ def _tree(text: str, path: str) -> _Element:
     stack = [root]
 
     def refuse(*_args) -> None:
-        raise SpecError.at(CODE, "DOCTYPE and entity declarations are not accepted in XMLBIF",
+        raise SpecError.at(CODE, "entity and notation declarations are not accepted in XMLBIF",
                            Span(path, parser.CurrentLineNumber, parser.CurrentColumnNumber + 1),
-                           "remove the <!DOCTYPE ...> / <!ENTITY ...> declarations")
+                           "remove the <!ENTITY ...> declarations")
 
     def start(tag: str, attrs: dict[str, str]) -> None:
         if len(stack) > MAX_DEPTH:
@@ -97,7 +97,17 @@ def _tree(text: str, path: str) -> _Element:
         stack[-1].text_parts.append(chunk)
         stack[-1].chunk_starts.append((parser.CurrentLineNumber, parser.CurrentColumnNumber + 1))
 
-    parser.StartDoctypeDeclHandler = refuse
+    def doctype(_name, system_id, public_id, _internal) -> None:
+        # An internal subset of ELEMENT/ATTLIST declarations (the XMLBIF 0.3 reference example,
+        # JavaBayes) is harmless; an external DTD is fetched by some parsers (XXE), so it is refused.
+        if system_id or public_id:
+            raise SpecError.at(CODE, "an external DTD is not accepted in XMLBIF",
+                               Span(path, parser.CurrentLineNumber, parser.CurrentColumnNumber + 1),
+                               "remove the SYSTEM/PUBLIC identifier of <!DOCTYPE ...>")
+
+    parser.StartDoctypeDeclHandler = doctype
+    parser.NotationDeclHandler = refuse
+    parser.SkippedEntityHandler = refuse
     parser.EntityDeclHandler = refuse
     parser.UnparsedEntityDeclHandler = refuse
     parser.ExternalEntityRefHandler = refuse
