@@ -20,7 +20,9 @@ from iswhm_dsl.grammar.formats import _common as c
 from iswhm_dsl.model import Model, Variable
 
 CODE = "E304"
-_TOKEN = re.compile(r"\S+")
+# A word, or a '#' comment to the end of the line (aGrUM's UAI writer emits them; pgmpy and
+# pyAgrum skip them).
+_TOKEN = re.compile(r"#[^\n]*|[^\s#]+")
 _INT = re.compile(r"[0-9]{1,12}")
 
 
@@ -28,7 +30,7 @@ class _Reader:
     def __init__(self, text: str, path: str) -> None:
         self.path = path
         self.lines = c.Lines(text, path)
-        self.toks = [(m.group(), m.start()) for m in _TOKEN.finditer(text)]
+        self.toks = [(m.group(), m.start()) for m in _TOKEN.finditer(text) if not m.group().startswith("#")]
         self.i = 0
 
     def span(self, i: int | None = None) -> Span:
@@ -140,13 +142,13 @@ def _pgmpy(scope: list[int], values: list[Fraction], cards: list[int]):
 
 def _valid(rows) -> bool:
     return all(x >= 0 for row in rows for x in row) and all(
-        abs(sum(row, Fraction(0)) - 1) <= c.ROUNDING_TOLERANCE for row in rows)
+        abs(sum(row, Fraction(0)) - 1) <= c.rounding_tolerance(len(row)) for row in rows)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
     """UAI ``BAYES`` text: variables in model order, one factor per variable (parents, then the child).
     Names and state names are not representable in UAI and are lost."""
-    num = c.number_writer(decimal_digits)
+    num = c.number_writer(decimal_digits) if decimal_digits is not None else c.peer_number
     index = {v.name: i for i, v in enumerate(model.variables)}
     out = ["BAYES", str(len(model)), " ".join(str(v.card) for v in model.variables), str(len(model))]
     for v in model.variables:
@@ -158,3 +160,8 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         out += [" " + " ".join(num(x) for x in row) for row in c.rows_to_write(v)]
         out.append("")
     return "\n".join(out)
+
+
+def losses(model: Model) -> list:
+    """What a UAI file cannot hold of ``model`` (one W332 warning naming it; empty when nothing)."""
+    return c.losses(model, "UAI", names=True, meta=True, exact=True)

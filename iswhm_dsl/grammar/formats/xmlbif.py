@@ -77,9 +77,9 @@ def _tree(text: str, path: str) -> _Element:
     stack = [root]
 
     def refuse(*_args) -> None:
-        raise SpecError.at(CODE, "DOCTYPE and entity declarations are not accepted in XMLBIF",
+        raise SpecError.at(CODE, "entity and notation declarations are not accepted in XMLBIF",
                            Span(path, parser.CurrentLineNumber, parser.CurrentColumnNumber + 1),
-                           "remove the <!DOCTYPE ...> / <!ENTITY ...> declarations")
+                           "remove the <!ENTITY ...> declarations")
 
     def start(tag: str, attrs: dict[str, str]) -> None:
         if len(stack) > MAX_DEPTH:
@@ -97,7 +97,17 @@ def _tree(text: str, path: str) -> _Element:
         stack[-1].text_parts.append(chunk)
         stack[-1].chunk_starts.append((parser.CurrentLineNumber, parser.CurrentColumnNumber + 1))
 
-    parser.StartDoctypeDeclHandler = refuse
+    def doctype(_name, system_id, public_id, _internal) -> None:
+        # An internal subset of ELEMENT/ATTLIST declarations (the XMLBIF 0.3 reference example,
+        # JavaBayes) is harmless; an external DTD is fetched by some parsers (XXE), so it is refused.
+        if system_id or public_id:
+            raise SpecError.at(CODE, "an external DTD is not accepted in XMLBIF",
+                               Span(path, parser.CurrentLineNumber, parser.CurrentColumnNumber + 1),
+                               "remove the SYSTEM/PUBLIC identifier of <!DOCTYPE ...>")
+
+    parser.StartDoctypeDeclHandler = doctype
+    parser.NotationDeclHandler = refuse
+    parser.SkippedEntityHandler = refuse
     parser.EntityDeclHandler = refuse
     parser.UnparsedEntityDeclHandler = refuse
     parser.ExternalEntityRefHandler = refuse
@@ -149,10 +159,12 @@ def parse(text: str, path: str) -> Model:
             if not prop.text.strip():
                 continue
             key, eq, value = prop.text.partition("=")
-            if eq and c.apply_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
+            if eq and c.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
                 continue
             props[key.strip()] = value.strip()
-        fields["attrs"] = {"xmlbif_properties": props} if props else {}
+        fields.setdefault("attrs", {})
+        if props:
+            fields["attrs"]["xmlbif_properties"] = props
         declared[name] = fields
     definitions: dict[str, tuple[_Element, list[str]]] = {}
     for el in network.all("DEFINITION") + network.all("PROBABILITY"):
@@ -192,27 +204,39 @@ def parse(text: str, path: str) -> Model:
         cpt = tuple(tuple(values[r * card:(r + 1) * card]) for r in range(n_rows))
         row_spans = tuple(spans[r * card] if card else table.span for r in range(n_rows))
         variables.append(Variable(parents=tuple(parents), cpt=cpt, row_spans=row_spans, **fields))
-    return c.finish(variables, net_name, path, notes)
+    net_meta: dict = {}
+    for prop in network.all("PROPERTY"):
+        key, eq, value = prop.text.partition("=")
+        if eq and key.strip().lower().startswith("iswhm_"):
+            c.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
+    return c.finish(variables, net_name, path, notes, CODE, net_meta)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """XMLBIF 0.3 text for ``model``: exact values, metadata as ``PROPERTY`` elements."""
-    num = c.number_writer(decimal_digits)
+    """XMLBIF 0.3 text that pgmpy and pyAgrum read: shortest float decimals, every ``PROPERTY`` one
+    ``key = value`` (pgmpy splits it at '='), iswhm's exact values and metadata percent-encoded."""
+    from iswhm_dsl.grammar.formats.bif import cells
 
-    out = ['<?xml version="1.0" encoding="UTF-8"?>', "<!-- written by iswhm: exact values -->",
+    cache: dict = {}
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           "<!-- written by iswhm: decimals for every reader; exact values and metadata are iswhm_* properties -->",
            '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{escape(model.name or 'model')}</NAME>"]
+    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in c.network_meta(model)]
+    tables = {}
     for var in model.variables:
+        texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
+        tables[var.name] = texts
         out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{escape(var.name)}</NAME>"]
         out += [f"    <OUTCOME>{escape(s)}</OUTCOME>" for s in var.states]
-        for key, value in c.meta_pairs(var):
-            text = value if key in ("kind", "deterministic") else c.quote(value)
-            out.append(f"    <PROPERTY>{escape(key)} = {escape(text)}</PROPERTY>")
+        pairs = c.peer_meta(var)
+        if exact:
+            pairs.append(("iswhm_exact", exact))
+        out += [f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in pairs]
         out.append("  </VARIABLE>")
     for var in model.variables:
         out += ["  <DEFINITION>", f"    <FOR>{escape(var.name)}</FOR>"]
         out += [f"    <GIVEN>{escape(p)}</GIVEN>" for p in var.parents]
-        out.append("    <TABLE>" + " ".join(num(x) for row in c.rows_to_write(var) for x in row) + "</TABLE>")
+        out.append("    <TABLE>" + " ".join(x for row in tables[var.name] for x in row) + "</TABLE>")
         out.append("  </DEFINITION>")
     out += ["</NETWORK>", "</BIF>"]
     return "\n".join(out) + "\n"
-
