@@ -13,7 +13,7 @@ import numpy as np
 from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 
 
 def default_specs() -> list[str]:

@@ -39,344 +39,6 @@ from iswhm_dsl.tables.layout import (
 FORMAT = "iswhm-tables/2"   # /2: the observe-time lookups (lk_*) and q formats' flag-free dn_dc
 
 
-# ---- targets: small variants -----------------------------------------------------------------------
-# The posterior division (every target but float32) divides by the same f many times a cycle, so it works
-# from a reciprocal of f computed once, where f is set (docs/tables.md, "Posterior division"): with the
-# divisor normalised to fn = f << z (top bit of the w-bit word set) and v = floor((2^(2w) - 1) / fn) - 2^w,
-# the estimate u1 + ((u1 * v) >> w) of floor(U / fn) (u1 = U >> w < fn) is never above the quotient and at
-# most 3 below it (1 below when U's low word is 0), so the exact quotient takes a bounded number of
-# correction steps on the exactly computed remainder.
-DIV_FIELDS = {"fixed": ("uint32_t div_v;", "uint8_t div_z;"), "bfp": ("uint32_t div_v;",), "float": ()}
-# (tables.DIV_STATE_BYTES counts these bytes in the RAM figure)
-
-
-_RECIPROCAL_STEP = """        t = fm - r;
-        q <<= 1;
-        if (r >= t) {
-            r -= t;
-            q |= 1u;
-        } else {
-            r += r + 1u;
-        }
-"""
-
-
-def _reciprocal_c(w: int, shift: bool) -> str:
-    """``iswhm_div_prepare(fw)``: W.div_z = z (the shift normalising fw, when ``shift``) and W.div_v = v by
-    w restoring-division steps of (2^w - 1 - fn) * 2^w + (2^w - 1) by fn (its high word is below fn)."""
-    norm = ""
-    if shift:
-        steps = [s for s in (16, 8, 4, 2, 1) if s < w]
-        norm = "".join(f"    if ((fn >> {w - s}u) == 0u) {{\n        fn <<= {s};\n        z += {s}u;\n    }}\n"
-                       for s in steps)
-    store_z = "    W.div_z = (uint8_t)z;\n" if shift else ""
-    zero_z = "        W.div_z = 0u;\n" if shift else ""
-    decl_z = ", z = 0u" if shift else ""
-    mask = "" if w == 32 else f" & 0x{(1 << w) - 1:x}u"
-    return f"""/* once per cycle, where f is set: the reciprocal of the normalised divisor (see iswhm_quot) */
-#if defined(__GNUC__)
-__attribute__((noinline))                  /* once per cycle: out of iswhm_evaluate's register allocation */
-#endif
-static void iswhm_div_prepare(uint32_t fw)
-{{
-    uint32_t fn = fw, fm, r, t, q = 0u, k{decl_z};
-    if (fn == 0u) {{
-        W.div_v = 0u;
-{zero_z}        return;
-    }}
-{norm}    r = ~fn{mask};                  /* the dividend's high word 2^{w} - 1 - fn < fn; its low word is all ones */
-    fm = fn - 1u;
-    /* a restoring step on r < fn: 2r + 1 >= fn iff r >= t = fn - 1 - r, then 2r + 1 - fn = r - t (no overflow) */
-    for (k = 0u; k < {w // 2}u; ++k) {{     /* two quotient bits a turn */
-{_RECIPROCAL_STEP}{_RECIPROCAL_STEP}    }}
-    W.div_v = q;
-{store_z}}}
-"""
-
-
-def _quot_c(w: int, wide: str, corrections: int) -> str:
-    """``iswhm_quot(U, fn)`` = floor(U / fn) for a normalised fn and U < fn * 2^w."""
-    return f"""/* floor(U / fn) for fn with its top bit (2^{w - 1}) set and U < fn * 2^{w},
-   from W.div_v = floor((2^{2 * w} - 1) / fn) - 2^{w}: the estimate q = u1 + ((u1 * v) >> {w}) is at most {corrections} below the quotient and never above it
-   (docs/tables.md), so at most {corrections} correction step(s) on the exact remainder */
-static uint32_t iswhm_quot({wide} u, uint32_t fn)
-{{
-    const uint32_t u1 = (uint32_t)(u >> {w}u);
-    uint32_t q = u1 + (uint32_t)((({wide})u1 * W.div_v) >> {w}u), k;
-    {wide} r = u - ({wide})q * fn;
-    for (k = 0u; k < {corrections}u && r >= fn; ++k) {{
-        ++q;
-        r -= fn;
-    }}
-    return q;
-}}
-"""
-
-
-class CTarget:
-    """What differs between targets in the generated C (base: unsigned fixed point Q(W-F).F)."""
-
-    word = "uint32_t"
-    prob = "uint32_t"
-    zero_test = "((x) == 0u)"
-    below_floor = "(ISWHM_IS_ZERO(f) || (f) < ISWHM_FLOOR_RAW)"
-    print_hex = False
-    # fan-ins with a straight-line upward kernel: a q word op is a few instructions, so up to 6 (the
-    # rover's widest); bfp32's and float32's inlined ops would grow the code by ~3 KB for ~2 % (bfp32)
-    unrolled = (2, 3, 4, 5, 6)
-
-    def __init__(self, target):
-        self.target = target
-
-    def defines(self) -> str:
-        return "#define ISWHM_ONE ((iswhm_word_t)1u << ISWHM_FRAC_BITS)\n#define ISWHM_ZERO ((iswhm_word_t)0u)\n"
-
-    def literal(self, raw) -> str:
-        return f"{int(raw)}u"
-
-    def ops(self) -> str:
-        """iswhm_mul / iswhm_add and their helpers (emitted before the work buffer)."""
-        raise NotImplementedError
-
-    def div_fields(self) -> str:
-        """The work buffer's fields of the per-cycle division state (one declaration a line)."""
-        return "".join(f"    {x}\n" for x in DIV_FIELDS[self.target.kind])
-
-    def div_prepare(self, f: str = "(uint32_t)W.f") -> str:
-        """The line run where f is set (iswhm_evaluate): the per-cycle division state, or ''."""
-        if not DIV_FIELDS[self.target.kind]:
-            return ""
-        return f"    iswhm_div_prepare({f});              /* reciprocal of f for the posteriors */\n"
-
-    def div_ops(self) -> str:
-        """iswhm_div (and its per-cycle preparation), emitted after the work buffer it reads."""
-        raise NotImplementedError
-
-    def describe(self) -> str:
-        t = self.target
-        return f"unsigned Q{t.word_bits - t.frac_bits}.{t.frac_bits} in {self.word}"
-
-
-class Q15(CTarget):
-    word = "uint16_t"
-    prob = "uint16_t"
-    wide = "uint32_t"
-
-    def ops(self) -> str:
-        F = self.target.frac_bits
-        return f"""#define ISWHM_FRAC_BITS {F}u
-static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
-{{
-    return (iswhm_word_t)(((({self.wide})a * b) + (({self.wide})1u << {F - 1}u)) >> {F}u);
-}}
-
-static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
-{{
-    return (iswhm_word_t)(a + b);
-}}
-"""
-
-    def div_ops(self) -> str:
-        w, F = self.target.word_bits, self.target.frac_bits
-        return _reciprocal_c(w, True) + "\n" + _quot_c(w, self.wide, 3) + f"""
-/* min(((d << F) + (f >> 1)) / f, ONE); f must be W.f (the reciprocal is of W.f). d >= f gives at least ONE;
-   otherwise the quotient is floor(U / fn) with fn = f << z, U = (d << (F + z)) + ((f >> 1) << z) < fn * 2^{w} */
-static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
-{{
-    const uint32_t z = W.div_z, fw = f, dw = d;
-    uint32_t q;
-    if (fw == 0u) {{
-        return 0u;
-    }}
-    if (dw >= fw) {{
-        return (iswhm_prob_t)ISWHM_ONE;
-    }}
-    q = iswhm_quot((({self.wide})dw << ({F}u + z)) + ((fw >> 1) << z), fw << z);
-    return (iswhm_prob_t)(q > (uint32_t)ISWHM_ONE ? (uint32_t)ISWHM_ONE : q);
-}}
-"""
-
-
-class Q31(Q15):
-    word = "uint32_t"
-    prob = "uint32_t"
-    wide = "uint64_t"
-
-
-class Float32(CTarget):
-    word = "float"
-    prob = "float"
-    zero_test = "((x) == 0.0f)"
-    below_floor = "(ISWHM_IS_ZERO(f))"
-    unrolled = (2, 3, 4)
-
-    def describe(self) -> str:
-        return "IEEE binary32 float, round to nearest even, no FMA contraction (-ffp-contract=off)"
-
-    def defines(self) -> str:
-        return "#define ISWHM_ONE 1.0f\n#define ISWHM_ZERO 0.0f\n"
-
-    def literal(self, raw) -> str:
-        return float(np.float32(raw)).hex() + "f"
-
-    def ops(self) -> str:
-        return """static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
-{
-    return a * b;
-}
-
-static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
-{
-    return a + b;
-}
-"""
-
-    def div_ops(self) -> str:
-        return """static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
-{
-    return f == 0.0f ? 0.0f : d / f;
-}
-"""
-
-
-class Bfp32(CTarget):
-    word = "iswhm_word_t"             # a struct, typedef'd in the header
-    prob = "uint32_t"
-    zero_test = "((x).m == 0u)"
-    below_floor = "(ISWHM_IS_ZERO(f))"
-    unrolled = (2, 3, 4)
-
-    def describe(self) -> str:
-        return "bfp32: {uint32 m; int32 e}, value m * 2^e, m == 0 or m >= 2^31; posteriors Q1.31"
-
-    def defines(self) -> str:
-        return "#define ISWHM_ONE iswhm_one\n#define ISWHM_ZERO iswhm_zero\n"
-
-    def literal(self, raw) -> str:
-        return f"{{0x{int(raw[0]):08x}u, {int(raw[1])}}}"
-
-    def ops(self) -> str:
-        # 32-bit forms of the contract's 64-bit mul and add (equal on normalised operands; the proof is in
-        # docs/tables.md and tests/test_c_arith.py checks them against the Python twin). always_inline under
-        # GNU C: called, the 8-byte struct would be returned through memory (AAPCS).
-        return """#if defined(__GNUC__)
-#define ISWHM_WORD_OP static inline __attribute__((always_inline))
-#else
-#define ISWHM_WORD_OP static
-#endif
-static const iswhm_word_t iswhm_one = {0x80000000u, -31};
-static const iswhm_word_t iswhm_zero = {0u, 0};
-
-/* p = ma * mb >= 2^62 for nonzero (normalised) mantissas, so hi == 0 iff an operand is 0; keep bits
-   63..32 (bit 63 set) or 62..31, round half up on the next bit; only the second case can carry out
-   (bits 62..31 all ones), to m = 2^31 one exponent up */
-ISWHM_WORD_OP iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
-{
-    iswhm_word_t r;
-    const uint64_t p = (uint64_t)a.m * b.m;
-    uint32_t hi = (uint32_t)(p >> 32), lo = (uint32_t)p;
-    if (hi == 0u) {
-        return iswhm_zero;
-    }
-    r.e = a.e + b.e + 32;
-    if (hi < 0x80000000u) {
-        hi = (hi << 1) | (lo >> 31);
-        lo <<= 1;
-        r.e -= 1;
-    }
-    r.m = hi + (lo >> 31);
-    if (r.m == 0u) {
-        r.m = 0x80000000u;
-        r.e += 1;
-    }
-    return r;
-}
-
-/* a >= b (by exponent), d = ea - eb: the contract's 64-bit sum rounded to 32 bits is ma + (mb >> d) plus
-   the rounding bit t = bit d-1 of mb (d = 32: t = 1; d > 32: the result is a); a carry out of 32 bits
-   drops one more bit, whose value is then the rounding bit */
-ISWHM_WORD_OP iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
-{
-    iswhm_word_t r;
-    uint32_t d, h, t, s;
-    if (a.m == 0u) {
-        return b;
-    }
-    if (b.m == 0u) {
-        return a;
-    }
-    if (a.e < b.e) {
-        r = a;
-        a = b;
-        b = r;
-    }
-    d = (uint32_t)a.e - (uint32_t)b.e;
-    if (d > 32u) {
-        return a;
-    }
-    if (d == 0u) {
-        h = b.m;
-        t = 0u;
-    } else {
-        t = b.m >> (d - 1u);
-        h = t >> 1;
-        t &= 1u;
-    }
-    s = a.m + h;
-    r.e = a.e;
-    if (s < h) {
-        t = s & 1u;
-        s = (s >> 1) | 0x80000000u;
-        r.e += 1;
-    }
-    r.m = s + t;
-    if (r.m == 0u) {
-        r.m = 0x80000000u;
-        r.e += 1;
-    }
-    return r;
-}
-"""
-
-    def div_prepare(self, f: str = "W.f.m") -> str:
-        return super().div_prepare(f)
-
-    def div_ops(self) -> str:
-        return _reciprocal_c(32, False) + "\n" + _quot_c(32, "uint64_t", 1) + """
-/* Q1.31 posterior: q = floor((md << 32) / mf) is in [2^31, 2^33), so s = ed - ef - 1 >= 0 always clamps to
-   2^31 and a shift by sh = -s > 33 always rounds to 0; otherwise q / 2^sh rounded half up, clamped to 2^31.
-   q = 2^32 + floor(((md - mf) << 32) / mf) when md >= mf. f must be W.f (the reciprocal is of W.f.m). */
-static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
-{
-    uint64_t q;
-    uint32_t top, sh;
-    int32_t s;
-    if (f.m == 0u || d.m == 0u) {
-        return 0u;
-    }
-    s = d.e - f.e - 1;
-    if (s >= 0) {
-        return 0x80000000u;
-    }
-    if (s < -33) {
-        return 0u;
-    }
-    sh = (uint32_t)-s;
-    top = d.m >= f.m ? 1u : 0u;
-    q = ((uint64_t)top << 32) | iswhm_quot((uint64_t)(top != 0u ? d.m - f.m : d.m) << 32, f.m);
-    q = (q + ((uint64_t)1u << (sh - 1u))) >> sh;
-    return q > 0x80000000u ? 0x80000000u : (uint32_t)q;
-}
-"""
-
-
-def c_target(target) -> CTarget:
-    """The C variant of a runtime target (q15 / q31 with any F, float32, bfp32)."""
-    if target.kind == "fixed":
-        return (Q15 if target.word_bits == 16 else Q31)(target)
-    return Float32(target) if target.kind == "float" else Bfp32(target)
-
-
 # ---- the op table ------------------------------------------------------------------------------------
 # Leaves need no case: parameters are copied into v[] once by iswhm_init and indicators are written into
 # v[] by iswhm_observe / iswhm_unobserve (the tables put both before the inner nodes), so the passes only
@@ -642,7 +304,7 @@ CIRCUIT_ONLY_NOTE = """/* The canonical circuit: `iswhm verify --tables` rebuild
 
 def render_tables_c(t: Tables, meta: dict) -> str:
     m = t.model
-    ct = c_target(t.target)
+    ct = t.target.c
     out = [banner(f"{m}_tables.c", meta), f'#include "{m}_tables.h"\n', CIRCUIT_ONLY_NOTE, "#if defined(ISWHM_CIRCUIT_TABLES)"]
     for name in CIRCUIT_ONLY:
         vals = getattr(t, name)
@@ -711,7 +373,7 @@ def _comment_safe(text: str) -> str:
 
 
 def render_eval_h(t: Tables, meta: dict) -> str:
-    ct = c_target(t.target)
+    ct = t.target.c
     word = ("typedef struct {\n    uint32_t m; /* 0 or in [2^31, 2^32) */\n    int32_t e;\n} iswhm_word_t;"
             if t.target.kind == "bfp" else f"typedef {ct.word} iswhm_word_t;")
     return f"""{banner("iswhm_eval.h", meta)}#ifndef ISWHM_EVAL_H
@@ -744,7 +406,7 @@ uint32_t iswhm_state_count(uint32_t var);
 
 
 def render_eval_c(t: Tables, meta: dict) -> str:
-    ct = c_target(t.target)
+    ct = t.target.c
     m, M = t.model, t.model.upper()
     obs_type = ctype_for([-1, max((t.var_slot[v + 1] - t.var_slot[v] for v in range(t.n_vars)), default=1)])
     vc_type, dc_type, sl_type, mask_bits = ctype_for(t.dn_vc), ctype_for(t.dn_dc), ctype_for(t.dn_self), t.max_fanin
@@ -1113,7 +775,7 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
     words are not the ones its own parameters give is refused; without, they are kept for
     :func:`lookup_word_problems` (the verifier checks the parameters against the certified circuit first,
     so a changed parameter is reported as itself, not as the lookups it changes)."""
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
 
     head = _BANNER.search(text)
     if not head:
@@ -1225,5 +887,5 @@ def header_problems(t: Tables, header: str) -> list[str]:
             if got.get(k) != v]
 
 
-__all__ = ["CTarget", "DOWNWARD", "ParseError", "UPWARD", "c_target", "header_problems", "lookup_word_problems",
+__all__ = ["DOWNWARD", "ParseError", "UPWARD", "header_problems", "lookup_word_problems",
            "parse_tables_c", "render_all"]

@@ -83,7 +83,8 @@ class Artifacts:
 
 def resolve_target(name: str, bits: int | None):
     from iswhm_dsl.errors import IswhmError
-    from iswhm_dsl.targets.base import FixedTarget, get_target
+    from iswhm_dsl.targets.q import FixedTarget
+    from iswhm_dsl.targets.registry import get_target
 
     try:
         target = get_target(name)

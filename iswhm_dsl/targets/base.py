@@ -1,35 +1,15 @@
-"""Numeric targets of the runtime (contracts/fixedpoint.md): raw formats and the exact integer semantics
-of mul / add / posterior division, on Python scalars and on NumPy vectors (one value per evidence set).
+"""What every numeric target of the runtime shares (docs/fixed-point.md): the :class:`Target` protocol
+with the attributes the tables, the verifier and the renderer read instead of asking which format it
+is, exact rounding helpers, and :class:`CTarget`, the target's C snippets, with the reciprocal-based
+posterior division the integer formats share.
 
-========  ===========================================  ==========================================
-target    raw value                                    value of raw
-========  ===========================================  ==========================================
-q15       int in [0, 2^16)  (C: uint16_t)              raw / 2^F, F = 15 unless parameterised
-q31       int in [0, 2^32)  (C: uint32_t)              raw / 2^F, F = 31 unless parameterised
-float32   numpy.float32                                IEEE binary32
-bfp32     (m, e): m in {0} u [2^31, 2^32), int e       m * 2^e; zero is (0, 0)
-========  ===========================================  ==========================================
-
-Posteriors: q formats return a raw word of the same format (clamped to ONE), float32 a float32, and
-bfp32 a Q1.31 ``uint32`` (raw / 2^31, clamped to 2^31). The bfp32 posterior division (the contract
-leaves the rounding detail to this module): ``q = (md << 32) // mf``, then with ``s = ed - ef - 1``
-the Q1.31 result is ``q << s`` when ``s >= 0`` and ``(q + (1 << (sh-1))) >> sh`` with ``sh = -s`` when
-``s < 0`` (``0`` when ``sh > 63``), clamped to ``1 << 31``; ``md == 0`` gives 0; ``mf == 0`` gives 0
-and the below-floor flag.
-
-Vector forms (``v*`` methods) work on ``uint64`` arrays for the q formats (wrapped to the word exactly
-as C's assignment to ``uint16_t``/``uint32_t`` does), ``float32`` arrays, and for bfp32 a pair
-``(m: uint64 array, e: int64 array)``. :func:`get_target` parses the CLI names ``q15``, ``q31``,
-``float32``, ``bfp32`` and parameterised q formats ``q31@30`` (word of q31, 30 fractional bits).
+One format a file: :mod:`.q` (q15, q31, qW@F), :mod:`.float32`, :mod:`.bfp32`; :mod:`.registry` names
+them. A target's ``v*`` methods are its operations on NumPy vectors (one value per evidence set), the
+others on Python scalars; both are bit-exact twins of the generated C.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from fractions import Fraction
-
-import numpy as np
-
-TARGET_NAMES = ("q15", "q31", "float32", "bfp32")
 
 
 def round_half_up(x: Fraction) -> int:
@@ -49,11 +29,23 @@ def floor_log2(x: Fraction) -> int:
 
 
 class Target:
-    """A numeric target: subclasses fix the raw format and the exact operation semantics."""
+    """A numeric target: subclasses fix the raw format and the exact operation semantics.
+
+    The attributes below are what code outside the target may ask of it (rather than its ``kind``,
+    which only names the format in files: certificates, bounds reports)."""
 
     name: str = ""
-    kind: str = ""            # "fixed" | "float" | "bfp"
+    kind: str = ""                          # "fixed" | "float" | "bfp": the format's name in output files
     word_bits: int = 0
+    word_bytes: int = 0                     # bytes of one C word (iswhm_word_t)
+    exact_add: bool = False                 # add is exact integer arithmetic mod 2^w (q formats)
+    has_floor: bool = False                 # the runtime flags P(e) below a certified floor (raw f < floor_raw)
+    parameterised: bool = False             # its fractional bits are a parameter (qW@F, --bits)
+    posterior_frac_bits: int = 0            # a raw posterior is value * 2^posterior_frac_bits
+    float_posterior: bool = False           # the raw posterior is a binary32, not an integer
+    unit_roundoff: Fraction | None = None   # relative error of one rounded mul (None: absolute, q formats)
+    unit_roundoff_add: Fraction | None = None   # likewise of one add
+    literal_width: int = 10                 # C word literals per line of a generated const array
 
     @property
     def one(self):
@@ -62,6 +54,11 @@ class Target:
     @property
     def zero(self):
         return self.from_fraction(Fraction(0))
+
+    @property
+    def c(self) -> CTarget:
+        """The target's C snippets."""
+        raise NotImplementedError
 
     def __repr__(self) -> str:
         return f"<target {self.name}>"
@@ -73,314 +70,135 @@ class Target:
         return hash(self.name)
 
 
-@dataclass(frozen=True, eq=False)
-class FixedTarget(Target):
-    """Unsigned fixed point with ``frac_bits`` fractional bits in a ``word_bits`` word (Q(W-F).F)."""
+# ---- the C side ------------------------------------------------------------------------------------
+# The posterior division (every target but float32) divides by the same f many times a cycle, so it works
+# from a reciprocal of f computed once, where f is set (docs/tables.md, "Posterior division"): with the
+# divisor normalised to fn = f << z (top bit of the w-bit word set) and v = floor((2^(2w) - 1) / fn) - 2^w,
+# the estimate u1 + ((u1 * v) >> w) of floor(U / fn) (u1 = U >> w < fn) is never above the quotient and at
+# most 3 below it (1 below when U's low word is 0), so the exact quotient takes a bounded number of
+# correction steps on the exactly computed remainder.
+_RECIPROCAL_STEP = """        t = fm - r;
+        q <<= 1;
+        if (r >= t) {
+            r -= t;
+            q |= 1u;
+        } else {
+            r += r + 1u;
+        }
+"""
 
-    word_bits: int = 16
-    frac_bits: int = 15
-    base: str = "q15"
-    kind: str = "fixed"
 
-    def __post_init__(self):
-        if not (1 <= self.frac_bits < self.word_bits):
-            raise ValueError(f"{self.base}: fractional bits must be in 1..{self.word_bits - 1}, not {self.frac_bits}")
+def reciprocal_c(w: int, shift: bool) -> str:
+    """``iswhm_div_prepare(fw)``: W.div_z = z (the shift normalising fw, when ``shift``) and W.div_v = v by
+    w restoring-division steps of (2^w - 1 - fn) * 2^w + (2^w - 1) by fn (its high word is below fn)."""
+    norm = ""
+    if shift:
+        steps = [s for s in (16, 8, 4, 2, 1) if s < w]
+        norm = "".join(f"    if ((fn >> {w - s}u) == 0u) {{\n        fn <<= {s};\n        z += {s}u;\n    }}\n"
+                       for s in steps)
+    store_z = "    W.div_z = (uint8_t)z;\n" if shift else ""
+    zero_z = "        W.div_z = 0u;\n" if shift else ""
+    decl_z = ", z = 0u" if shift else ""
+    mask = "" if w == 32 else f" & 0x{(1 << w) - 1:x}u"
+    return f"""/* once per cycle, where f is set: the reciprocal of the normalised divisor (see iswhm_quot) */
+#if defined(__GNUC__)
+__attribute__((noinline))                  /* once per cycle: out of iswhm_evaluate's register allocation */
+#endif
+static void iswhm_div_prepare(uint32_t fw)
+{{
+    uint32_t fn = fw, fm, r, t, q = 0u, k{decl_z};
+    if (fn == 0u) {{
+        W.div_v = 0u;
+{zero_z}        return;
+    }}
+{norm}    r = ~fn{mask};                  /* the dividend's high word 2^{w} - 1 - fn < fn; its low word is all ones */
+    fm = fn - 1u;
+    /* a restoring step on r < fn: 2r + 1 >= fn iff r >= t = fn - 1 - r, then 2r + 1 - fn = r - t (no overflow) */
+    for (k = 0u; k < {w // 2}u; ++k) {{     /* two quotient bits a turn */
+{_RECIPROCAL_STEP}{_RECIPROCAL_STEP}    }}
+    W.div_v = q;
+{store_z}}}
+"""
+
+
+def quot_c(w: int, wide: str, corrections: int) -> str:
+    """``iswhm_quot(U, fn)`` = floor(U / fn) for a normalised fn and U < fn * 2^w."""
+    return f"""/* floor(U / fn) for fn with its top bit (2^{w - 1}) set and U < fn * 2^{w},
+   from W.div_v = floor((2^{2 * w} - 1) / fn) - 2^{w}: the estimate q = u1 + ((u1 * v) >> {w}) is at most {corrections} below the quotient and never above it
+   (docs/tables.md), so at most {corrections} correction step(s) on the exact remainder */
+static uint32_t iswhm_quot({wide} u, uint32_t fn)
+{{
+    const uint32_t u1 = (uint32_t)(u >> {w}u);
+    uint32_t q = u1 + (uint32_t)((({wide})u1 * W.div_v) >> {w}u), k;
+    {wide} r = u - ({wide})q * fn;
+    for (k = 0u; k < {corrections}u && r >= fn; ++k) {{
+        ++q;
+        r -= fn;
+    }}
+    return q;
+}}
+"""
+
+
+class CTarget:
+    """What differs between targets in the generated C: the word type, ONE/ZERO, the zero test, the
+    literal syntax and the mul / add / div snippets (the Python target is their bit-exact twin)."""
+
+    word = "uint32_t"
+    prob = "uint32_t"
+    prob_format = "the word format"         # what a posterior is, for the header's comment
+    zero_test = "((x) == 0u)"
+    div_state: tuple[str, ...] = ()         # the work buffer's fields of the per-cycle division state
+    div_operand = "(uint32_t)W.f"           # what iswhm_div_prepare takes
+    # fan-ins with a straight-line upward kernel: a q word op is a few instructions, so up to 6 (the
+    # rover's widest); bfp32's and float32's inlined ops would grow the code by ~3 KB for ~2 % (bfp32)
+    unrolled = (2, 3, 4, 5, 6)
+
+    def __init__(self, target: Target):
+        self.target = target
 
     @property
-    def name(self) -> str:
-        default = {"q15": 15, "q31": 31}[self.base]
-        return self.base if self.frac_bits == default else f"{self.base}@{self.frac_bits}"
+    def below_floor(self) -> str:
+        """The C expression of the below-floor flag on f."""
+        if self.target.has_floor:
+            return "(ISWHM_IS_ZERO(f) || (f) < ISWHM_FLOOR_RAW)"
+        return "(ISWHM_IS_ZERO(f))"
 
-    @property
-    def mask(self) -> int:
-        return (1 << self.word_bits) - 1
+    def typedef(self) -> str:
+        """The header's definition of iswhm_word_t."""
+        return f"typedef {self.word} iswhm_word_t;"
 
-    @property
-    def lsb(self) -> Fraction:
-        return Fraction(1, 1 << self.frac_bits)
+    def describe(self) -> str:
+        raise NotImplementedError
 
-    # ---- scalars -------------------------------------------------------------------------------
-    def from_fraction(self, x: Fraction) -> int:
-        raw = round_half_up(Fraction(x) * (1 << self.frac_bits))
-        if raw > self.mask:
-            raise OverflowError(f"{x} does not fit {self.name}")
-        return raw
+    def defines(self) -> str:
+        return "#define ISWHM_ONE ((iswhm_word_t)1u << ISWHM_FRAC_BITS)\n#define ISWHM_ZERO ((iswhm_word_t)0u)\n"
 
-    def to_fraction(self, raw) -> Fraction:
-        return Fraction(int(raw), 1 << self.frac_bits)
+    def literal(self, raw) -> str:
+        return f"{int(raw)}u"
 
-    def mul(self, a: int, b: int) -> int:
-        p = a * b                                     # (uint32/uint64) product: exact
-        return ((p + (1 << (self.frac_bits - 1))) >> self.frac_bits) & self.mask
+    def split_literals(self, body: str) -> list:
+        """The literal tokens of a generated array's body (inverse of the array writer)."""
+        return [x.strip() for x in body.split(",")]
 
-    def add(self, a: int, b: int) -> int:
-        return (a + b) & self.mask
+    def parse_literal(self, tok):
+        """The raw value of one token of :meth:`split_literals` (ValueError when it is not a literal)."""
+        return int(tok.rstrip("u"))
 
-    def posterior(self, d: int, f: int, floor_raw: int = 0) -> tuple[int, bool]:
-        """(raw posterior clamped to ONE, below-floor flag)."""
-        if f == 0:
-            return 0, True
-        q = ((d << self.frac_bits) + (f >> 1)) // f
-        return min(q, 1 << self.frac_bits), f < floor_raw
+    def ops(self) -> str:
+        """iswhm_mul / iswhm_add and their helpers (emitted before the work buffer)."""
+        raise NotImplementedError
 
-    def posterior_to_fraction(self, q) -> Fraction:
-        return self.to_fraction(q)
+    def div_fields(self) -> str:
+        """The work buffer's fields of the per-cycle division state (one declaration a line)."""
+        return "".join(f"    {x}\n" for x in self.div_state)
 
-    # ---- vectors (uint64 arrays) ---------------------------------------------------------------
-    def vfull(self, raw, n: int):
-        return np.full(n, int(raw), dtype=np.uint64)
+    def div_prepare(self) -> str:
+        """The line run where f is set (iswhm_evaluate): the per-cycle division state, or ''."""
+        if not self.div_state:
+            return ""
+        return f"    iswhm_div_prepare({self.div_operand});              /* reciprocal of f for the posteriors */\n"
 
-    def vwhere(self, cond, a, b):
-        return np.where(cond, a, b).astype(np.uint64)
-
-    def vmul(self, a, b):
-        p = a * b
-        return ((p + np.uint64(1 << (self.frac_bits - 1))) >> np.uint64(self.frac_bits)) & np.uint64(self.mask)
-
-    def vadd(self, a, b):
-        return (a + b) & np.uint64(self.mask)
-
-    def vposterior(self, d, f, floor_raw: int = 0):
-        zero = f == 0
-        safe = np.where(zero, np.uint64(1), f)
-        q = ((d << np.uint64(self.frac_bits)) + (safe >> np.uint64(1))) // safe
-        q = np.minimum(q, np.uint64(1 << self.frac_bits))
-        q = np.where(zero, np.uint64(0), q)
-        return q, zero | (f < np.uint64(floor_raw))
-
-    def vexport(self, a):
-        """A vector in the C word type."""
-        return a.astype(np.uint16 if self.word_bits == 16 else np.uint32)
-
-    def posterior_export(self, q):
-        return self.vexport(q)
-
-
-def _float32_from_fraction(x: Fraction) -> np.float32:
-    """Round-to-nearest-even of an exact non-negative Fraction to binary32 (subnormals included)."""
-    x = Fraction(x)
-    if x == 0:
-        return np.float32(0.0)
-    t = floor_log2(x)
-    quantum_exp = max(t, -126) - 23
-    scaled = x / Fraction(2) ** quantum_exp
-    m = scaled.numerator // scaled.denominator
-    rest = scaled - m
-    if rest > Fraction(1, 2) or (rest == Fraction(1, 2) and m % 2 == 1):
-        m += 1
-    value = Fraction(m) * Fraction(2) ** quantum_exp
-    if value >= Fraction(2) ** 128:
-        return np.float32(np.inf)
-    return np.float32(float(value))                 # m has <= 24 bits: exact in float64 and float32
-
-
-@dataclass(frozen=True, eq=False)
-class Float32Target(Target):
-    """IEEE binary32, round to nearest even, no FMA contraction."""
-
-    kind: str = "float"
-    word_bits: int = 32
-    name: str = "float32"
-    u = Fraction(1, 1 << 24)
-
-    def from_fraction(self, x: Fraction) -> np.float32:
-        return _float32_from_fraction(x)
-
-    def to_fraction(self, raw) -> Fraction:
-        return Fraction(float(raw))
-
-    def mul(self, a, b):
-        return np.float32(np.float32(a) * np.float32(b))
-
-    def add(self, a, b):
-        return np.float32(np.float32(a) + np.float32(b))
-
-    def posterior(self, d, f, floor_raw=0):
-        if f == 0:
-            return np.float32(0.0), True
-        return np.float32(np.float32(d) / np.float32(f)), False
-
-    def posterior_to_fraction(self, q) -> Fraction:
-        return Fraction(float(q))
-
-    def vfull(self, raw, n: int):
-        return np.full(n, raw, dtype=np.float32)
-
-    def vwhere(self, cond, a, b):
-        return np.where(cond, a, b).astype(np.float32)
-
-    def vmul(self, a, b):
-        return (a * b).astype(np.float32)
-
-    def vadd(self, a, b):
-        return (a + b).astype(np.float32)
-
-    def vposterior(self, d, f, floor_raw=0):
-        zero = f == 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            q = (d / np.where(zero, np.float32(1), f)).astype(np.float32)
-        return np.where(zero, np.float32(0), q).astype(np.float32), zero
-
-    def vexport(self, a):
-        return a.astype(np.float32)
-
-    def posterior_export(self, q):
-        return q.astype(np.float32)
-
-
-BFP_DTYPE = np.dtype([("m", "<u4"), ("e", "<i4")])
-_M31, _M32 = 1 << 31, 1 << 32
-
-
-@dataclass(frozen=True, eq=False)
-class BfpTarget(Target):
-    """Block floating point per value: 32-bit normalised mantissa and an int32 exponent, integers only."""
-
-    kind: str = "bfp"
-    word_bits: int = 32
-    name: str = "bfp32"
-    u = Fraction(1, 1 << 31)                  # contract's per-rounding unit for mul
-    u_add = Fraction(1, 1 << 31) + Fraction(1, 1 << 62)   # add: + alignment truncation
-
-    def from_fraction(self, x: Fraction) -> tuple[int, int]:
-        x = Fraction(x)
-        if x == 0:
-            return (0, 0)
-        e = floor_log2(x) - 31
-        m = round_half_up(x / Fraction(2) ** e)
-        if m == _M32:
-            m, e = _M31, e + 1
-        return (m, e)
-
-    def to_fraction(self, raw) -> Fraction:
-        m, e = int(raw[0]), int(raw[1])
-        return Fraction(m) * Fraction(2) ** e
-
-    @staticmethod
-    def _round(S: int, e_base: int) -> tuple[int, int]:
-        sh = 32 if S >> 63 else 31
-        m = (S >> sh) + ((S >> (sh - 1)) & 1)
-        e = e_base + sh
-        if m == _M32:
-            m, e = _M31, e + 1
-        return m, e
-
-    def mul(self, a, b):
-        (ma, ea), (mb, eb) = a, b
-        p = ma * mb
-        if p == 0:
-            return (0, 0)
-        return self._round(p, ea + eb)
-
-    def add(self, a, b):
-        (ma, ea), (mb, eb) = a, b
-        if ma == 0:
-            return (mb, eb)
-        if mb == 0:
-            return (ma, ea)
-        if ea < eb:
-            (ma, ea), (mb, eb) = (mb, eb), (ma, ea)
-        d = ea - eb
-        A = ma << 31
-        B = 0 if d >= 63 else (mb << 31) >> d
-        return self._round(A + B, ea - 31)
-
-    def posterior(self, d, f, floor_raw=0) -> tuple[int, bool]:
-        (md, ed), (mf, ef) = d, f
-        if mf == 0:
-            return 0, True
-        if md == 0:
-            return 0, False
-        q = (md << 32) // mf
-        s = ed - ef - 1
-        if s >= 0:
-            r = q << min(s, 2)                       # q >= 2^31: any s >= 1 clamps anyway
-        else:
-            sh = -s
-            r = 0 if sh > 63 else (q + (1 << (sh - 1))) >> sh
-        return min(r, _M31), False
-
-    def posterior_to_fraction(self, q) -> Fraction:
-        return Fraction(int(q), _M31)
-
-    # ---- vectors: (m uint64, e int64) ----------------------------------------------------------
-    def vfull(self, raw, n: int):
-        return (np.full(n, int(raw[0]), dtype=np.uint64), np.full(n, int(raw[1]), dtype=np.int64))
-
-    def vwhere(self, cond, a, b):
-        return (np.where(cond, a[0], b[0]).astype(np.uint64), np.where(cond, a[1], b[1]).astype(np.int64))
-
-    @staticmethod
-    def _vround(S, e_base):
-        top = (S >> np.uint64(63)).astype(bool)
-        sh = np.where(top, np.uint64(32), np.uint64(31))
-        m = (S >> sh) + ((S >> (sh - np.uint64(1))) & np.uint64(1))
-        e = e_base + sh.astype(np.int64)
-        carry = m == np.uint64(_M32)
-        m = np.where(carry, np.uint64(_M31), m)
-        e = np.where(carry, e + 1, e)
-        return m, e
-
-    def vmul(self, a, b):
-        (ma, ea), (mb, eb) = a, b
-        p = ma * mb
-        m, e = self._vround(p, ea + eb)
-        z = p == 0
-        return np.where(z, np.uint64(0), m), np.where(z, np.int64(0), e)
-
-    def vadd(self, a, b):
-        (ma, ea), (mb, eb) = a, b
-        swap = ea < eb
-        hm, he = np.where(swap, mb, ma), np.where(swap, eb, ea)
-        lm, le = np.where(swap, ma, mb), np.where(swap, ea, eb)
-        d = he - le
-        A = hm << np.uint64(31)
-        dd = np.minimum(d, 63).astype(np.uint64)
-        B = np.where(d >= 63, np.uint64(0), (lm << np.uint64(31)) >> dd)
-        m, e = self._vround(A + B, he - 31)
-        az, bz = ma == 0, mb == 0
-        m = np.where(az, mb, np.where(bz, ma, m))
-        e = np.where(az, eb, np.where(bz, ea, e))
-        return m.astype(np.uint64), e.astype(np.int64)
-
-    def vposterior(self, d, f, floor_raw=0):
-        (md, ed), (mf, ef) = d, f
-        fz, dz = mf == 0, md == 0
-        q = (md << np.uint64(32)) // np.where(fz, np.uint64(1), mf)
-        s = ed - ef - 1
-        up = q << np.minimum(np.maximum(s, 0), 2).astype(np.uint64)
-        sh = np.clip(-s, 1, 63).astype(np.uint64)
-        down = (q + (np.uint64(1) << (sh - np.uint64(1)))) >> sh
-        down = np.where(-s > 63, np.uint64(0), down)
-        r = np.minimum(np.where(s >= 0, up, down), np.uint64(_M31))
-        r = np.where(fz | dz, np.uint64(0), r)
-        return r, fz
-
-    def vexport(self, a):
-        out = np.empty(a[0].shape, dtype=BFP_DTYPE)
-        out["m"], out["e"] = a[0], a[1]
-        return out
-
-    def posterior_export(self, q):
-        return q.astype(np.uint32)
-
-
-def get_target(name: str) -> Target:
-    """Target for a CLI name: q15, q31, float32, bfp32, or qW@F (q15@14, q31@30)."""
-    text = name.strip().lower()
-    base, _, frac = text.partition("@")
-    if base in ("q15", "q31"):
-        word = 16 if base == "q15" else 32
-        F = {"q15": 15, "q31": 31}[base]
-        if frac:
-            if not frac.isdigit():
-                raise ValueError(f"fractional bits of {name!r} must be an integer")
-            F = int(frac)
-        return FixedTarget(word_bits=word, frac_bits=F, base=base)
-    if frac:
-        raise ValueError(f"{base} takes no fractional-bit parameter")
-    if text == "float32":
-        return Float32Target()
-    if text == "bfp32":
-        return BfpTarget()
-    raise ValueError(f"unknown target {name!r} (choose from {', '.join(TARGET_NAMES)}, or q15@F / q31@F)")
+    def div_ops(self) -> str:
+        """iswhm_div (and its per-cycle preparation), emitted after the work buffer it reads."""
+        raise NotImplementedError

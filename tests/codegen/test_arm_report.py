@@ -17,7 +17,7 @@ from iswhm_dsl.codegen import arm_report, c_render
 from iswhm_dsl.codegen.arm_report import Insn, classify
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
 from iswhm_dsl.tables.layout import build_tables
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 
 BASE = ROOT / "tests" / "fixtures" / "defects" / "base.yaml"
 

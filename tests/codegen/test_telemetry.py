@@ -17,7 +17,7 @@ from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
 from iswhm_dsl.tables.emulate import clamps_of
 from iswhm_dsl.tables.layout import build_tables
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 
 
 @pytest.fixture(scope="module")

@@ -68,7 +68,7 @@ def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built
     from iswhm_dsl.codegen import arm_report, c_render
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
 
     missing = arm_report.missing_tools()
     if missing:
@@ -107,7 +107,7 @@ def test_evidence_and_posteriors_inside_the_running_world(rover):
 
 
 def test_q31_flags_evidence_below_the_certified_floor(rover):
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
     from iswhm_dsl.verify.analysis.bounds import analyse, fixed_ranges
 
     model, circuit = rover

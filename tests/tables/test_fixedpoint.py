@@ -16,7 +16,7 @@ from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
 from iswhm_dsl.tables.emulate import FixedPointRuntime, clamps_of, run_batch
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import bounds
 
 ROVER = Path(__file__).resolve().parents[2] / "specs" / "rover" / "rover.yaml"

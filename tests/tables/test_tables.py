@@ -25,7 +25,7 @@ from iswhm_dsl.tables.layout import (
     first_difference,
     leaves_first,
 )
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from test_work_buffer import expected_view
 
 ROVER = ROOT / "specs" / "rover" / "rover.yaml"

@@ -7,7 +7,7 @@ from oracles.c_harness import need_gcc, write_files
 from iswhm_dsl.cli import main
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import bounds
 
 SPEC = """model: exact

@@ -5,7 +5,7 @@ from pathlib import Path
 from iswhm_dsl.cli import main
 from iswhm_dsl.loader import load
 from iswhm_dsl.infer.query import compile_model
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import bounds
 
 SPEC = Path(__file__).resolve().parents[1] / "fixtures" / "defects" / "f01_overflow_q_format.yaml"   # Q1.15 overflows at node 20

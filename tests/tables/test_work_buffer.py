@@ -21,7 +21,7 @@ from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
 from iswhm_dsl.tables.emulate import Plan, clamps_of, downward_raw, run_batch, upward_raw
 from iswhm_dsl.tables.layout import DN_GUARD, UP_MUL_SELECT, build_tables, circuit_of, leaves_first, same_word
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.tables.work_buffer import ZERO_SLOT, d_layout, v_layout
 
 

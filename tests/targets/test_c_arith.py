@@ -1,8 +1,8 @@
-"""The generated word operations (c_render's CTarget snippets: iswhm_mul, iswhm_add, the per-cycle
+"""The generated word operations (each target's CTarget snippets, ``target.c``: iswhm_mul, iswhm_add, the per-cycle
 reciprocal and iswhm_div) compiled alone with gcc and run on >= 10^5 operand pairs per target in one
 program run: exhaustive edge cases (every pair of edge mantissas at every alignment, every q15 divisor),
 adversarial cases (rounding carries, quotients at a rounding tie, estimates that need a correction) and
-seeded random values. Oracle: the Python twin (targets.py; its vector forms, themselves checked against
+seeded random values. Oracle: the Python twin (the target's module; its vector forms, themselves checked against
 the scalar forms here). The reciprocal estimate's bound (docs/tables.md, "Posterior division") is checked
 exhaustively on 8-bit words. Skipped without a C compiler."""
 from __future__ import annotations
@@ -12,8 +12,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from iswhm_dsl.codegen import c_render
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import TARGET_NAMES, get_target
 from oracles.c_harness import GCC_FLAGS, need_gcc
 
 OP_MUL, OP_ADD, OP_DIV = 0, 1, 2
@@ -57,7 +56,7 @@ int main(void)
 
 
 def program(target) -> str:
-    ct = c_render.c_target(target)
+    ct = target.c
     bfp = target.kind == "bfp"
     word = ("typedef struct { uint32_t m; int32_t e; } iswhm_word_t;" if bfp else f"typedef {ct.word} iswhm_word_t;")
     load = ("a.m = rec.am; a.e = rec.ae; b.m = rec.bm; b.e = rec.be;" if bfp else
@@ -333,10 +332,11 @@ int main(void)
 
 
 def test_division_state_bytes_match_the_fields():
-    """tables.DIV_STATE_BYTES (the RAM figure) counts exactly the fields c_render declares."""
+    """tables.DIV_STATE_BYTES (the RAM figure) counts exactly the fields each target's C declares."""
     from iswhm_dsl.tables.layout import CTYPE_BYTES, DIV_STATE_BYTES
-    for kind, fields in c_render.DIV_FIELDS.items():
-        assert DIV_STATE_BYTES[kind] == sum(CTYPE_BYTES[f.split()[0]] for f in fields)
+    for name in TARGET_NAMES:
+        target = get_target(name)
+        assert DIV_STATE_BYTES[target.kind] == sum(CTYPE_BYTES[f.split()[0]] for f in target.c.div_state)
 
 
 EXHAUSTIVE_Q15 = r"""
@@ -368,7 +368,7 @@ def test_q15_division_exhaustive(tmp_path, name):
     """All 2^32 (d, f) pairs of q15 words: the reciprocal division equals the contract's formula."""
     gcc = need_gcc()
     target = get_target(name)
-    ct = c_render.c_target(target)
+    ct = target.c
     src = program(target).split("/* stdin:")[0] + EXHAUSTIVE_Q15 % {
         "prepare": "        " + ct.div_prepare().lstrip(), "F": target.frac_bits}
     (tmp_path / "x.c").write_text(src)

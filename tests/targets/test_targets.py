@@ -9,7 +9,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from iswhm_dsl.targets.base import BfpTarget, FixedTarget, Float32Target, get_target, round_half_up
+from iswhm_dsl.targets.base import round_half_up
+from iswhm_dsl.targets.bfp32 import BfpTarget
+from iswhm_dsl.targets.float32 import Float32Target
+from iswhm_dsl.targets.q import FixedTarget
+from iswhm_dsl.targets.registry import get_target
 
 Q = [get_target(n) for n in ("q15", "q31", "q31@30", "q15@12")]
 BFP = BfpTarget()
@@ -106,7 +110,7 @@ def test_float32_ops_relative_error_at_most_u(a, b):
     for got, exact in ((F32.mul(a, b), Fraction(float(a)) * Fraction(float(b))),
                        (F32.add(a, b), Fraction(float(a)) + Fraction(float(b)))):
         if exact >= Fraction(2) ** -126:
-            assert abs(Fraction(float(got)) - exact) <= F32.u * exact
+            assert abs(Fraction(float(got)) - exact) <= F32.unit_roundoff * exact
 
 
 @settings(max_examples=300)
@@ -126,8 +130,8 @@ def test_bfp_ops_normalised_and_relative_rounding(ma, ea, mb, eb):
     m = BFP.mul(a, b)
     s = BFP.add(a, b)
     assert normalised(m) and normalised(s)
-    assert abs(BFP.to_fraction(m) - va * vb) <= BFP.u * va * vb
-    assert abs(BFP.to_fraction(s) - (va + vb)) <= BFP.u_add * (va + vb)
+    assert abs(BFP.to_fraction(m) - va * vb) <= BFP.unit_roundoff * va * vb
+    assert abs(BFP.to_fraction(s) - (va + vb)) <= BFP.unit_roundoff_add * (va + vb)
     if ma == 0 or mb == 0:
         assert BFP.to_fraction(s) == va + vb          # zero passes the other through
         assert m == (0, 0)

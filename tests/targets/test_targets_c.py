@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 
 C_SOURCE = r"""
 #include <stdint.h>

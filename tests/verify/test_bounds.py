@@ -20,7 +20,8 @@ from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
 from iswhm_dsl.tables.emulate import Plan, downward_raw, upward_raw
-from iswhm_dsl.targets.base import FixedTarget, get_target
+from iswhm_dsl.targets.q import FixedTarget
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import bounds, error_search
 
 ROOT = Path(__file__).resolve().parents[2]

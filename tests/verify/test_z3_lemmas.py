@@ -7,7 +7,7 @@ import json
 from z3 import And, BitVec, Implies, LShR, UDiv, ULE, ZeroExt
 
 from iswhm_dsl.cli import main
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import z3_lemmas
 from iswhm_dsl.verify.analysis.z3_lemmas import LemmaResult, prove
 

@@ -208,7 +208,7 @@ class IswhmTask:
 def runtime_target(name: str, circuit, health: list[int]):
     """The arithmetic ``name`` stands for, as ``iswhm tables`` builds it (health-only downward pass): a
     bare q15 / q31 takes the most fractional bits that do not overflow ``circuit`` (q31@30 on the rover)."""
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
     from iswhm_dsl.verify.analysis.bounds import served_of, widest_safe_target
 
     t = get_target(name)

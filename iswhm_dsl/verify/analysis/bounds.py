@@ -41,7 +41,8 @@ from fractions import Fraction
 
 from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.tables.emulate import Plan, mul_others
-from iswhm_dsl.targets.base import FixedTarget, Target
+from iswhm_dsl.targets.base import Target
+from iswhm_dsl.targets.q import FixedTarget
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
 DEFAULT_EPS = Fraction(1, 100)       # posterior error the floor is chosen for when none is requested
@@ -288,7 +289,7 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
     has no such range inside its exponent bounds (a = 0).
     """
     plan = Plan(circuit, target, served)
-    u = target.u_add if target.kind == "bfp" else target.u
+    u = target.unit_roundoff_add
     eta = FLOAT32_ETA if target.kind == "float" else Fraction(0)
     shrink = math.log2(1 - float(u)) * (1 + 1e-9)        # log2(1-u), rounded down
     n = plan.n
@@ -370,7 +371,7 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
 
 def underflow_extra(target: Target, counts: RelCounts, node: int, p: Fraction) -> Fraction:
     """float32: the posterior error the absolute (underflow) terms add when P(e) >= p."""
-    u = target.u
+    u = target.unit_roundoff
     k_d, k_f = counts.k_d[node], counts.k_f
     a_d, a_f = counts.a_d[node], counts.a_f
     R = (1 + u) ** k_d / (1 - u) ** k_f
@@ -382,7 +383,7 @@ def underflow_extra(target: Target, counts: RelCounts, node: int, p: Fraction) -
 
 def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fraction) -> Fraction:
     """Smallest P(e) at which :func:`underflow_extra` is <= ``budget`` (> 2^-150)."""
-    u = target.u
+    u = target.unit_roundoff
     k_d, k_f = counts.k_d[node], counts.k_f
     R = (1 + u) ** k_d / (1 - u) ** k_f
     a_d, a_f = counts.a_d[node], counts.a_f
@@ -391,7 +392,7 @@ def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fracti
 
 def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
     """|P~ - P| for every evidence set with P(e) > 0 (P <= 1), including the division's rounding."""
-    u = target.u_add if target.kind == "bfp" else target.u
+    u = target.unit_roundoff_add
     hi = (1 + u) ** k_d / (1 - u) ** k_f
     lo = (1 - u) ** k_d / (1 + u) ** k_f
     if target.kind == "bfp":

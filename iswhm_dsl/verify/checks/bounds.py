@@ -23,7 +23,7 @@ DEFAULT_SEARCH = 2048
 
 
 def _bits(text: str) -> tuple[str, ...]:
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
 
     names = tuple(t.strip() for t in text.split(",") if t.strip())
     if not names:
@@ -95,7 +95,7 @@ class BoundsCheck(Check):
         from iswhm_dsl.ac.circuit import Op
         from iswhm_dsl.model import Kind
         from iswhm_dsl.tables.emulate import clamps_of
-        from iswhm_dsl.targets.base import get_target
+        from iswhm_dsl.targets.registry import get_target
 
         c = ctx.circuit()
         if np.any(c.op == Op.MAX):
