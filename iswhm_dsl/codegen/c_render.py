@@ -14,9 +14,6 @@ child gets a term (other_z = pre_z * suf_z, computed by the contract's own folds
 from __future__ import annotations
 
 import re
-
-import numpy as np
-
 from dataclasses import dataclass
 
 from iswhm_dsl import __version__
@@ -310,7 +307,7 @@ def render_tables_c(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append("#endif /* ISWHM_CIRCUIT_TABLES */\n")
-    out.append(_array("iswhm_word_t", f"{m}_param", [ct.literal(x) for x in t.param], 6 if t.target.kind != "fixed" else 10))
+    out.append(_array("iswhm_word_t", f"{m}_param", [ct.literal(x) for x in t.param], t.target.literal_width))
     for name in ("var_slot", "clamp", "health") + INIT_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
@@ -331,7 +328,7 @@ def render_tables_c(t: Tables, meta: dict) -> str:
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     for name in LOOKUP_WORDS:
         out.append(_array("iswhm_word_t", f"{m}_{name}", [ct.literal(x) for x in getattr(t, name)],
-                          6 if t.target.kind != "fixed" else 10))
+                          t.target.literal_width))
     out.append(f"const uint32_t {m}_floor_raw = {int(t.floor_raw)}u;\n")
     return "\n".join(out)
 
@@ -374,8 +371,6 @@ def _comment_safe(text: str) -> str:
 
 def render_eval_h(t: Tables, meta: dict) -> str:
     ct = t.target.c
-    word = ("typedef struct {\n    uint32_t m; /* 0 or in [2^31, 2^32) */\n    int32_t e;\n} iswhm_word_t;"
-            if t.target.kind == "bfp" else f"typedef {ct.word} iswhm_word_t;")
     return f"""{banner("iswhm_eval.h", meta)}#ifndef ISWHM_EVAL_H
 #define ISWHM_EVAL_H
 
@@ -383,8 +378,8 @@ def render_eval_h(t: Tables, meta: dict) -> str:
 
 /* target {t.target.name}: {ct.describe()} */
 #define ISWHM_TARGET "{t.target.name}"
-{word}
-typedef {ct.prob} iswhm_prob_t;   /* posteriors ({'Q1.31' if t.target.kind == 'bfp' else 'the word format'}) */
+{ct.typedef()}
+typedef {ct.prob} iswhm_prob_t;   /* posteriors ({ct.prob_format}) */
 
 void iswhm_init(void);
 int iswhm_observe(uint32_t var, uint32_t state);       /* 0, or -1 for a bad index */
@@ -854,17 +849,10 @@ def lookup_word_problems(t: Tables) -> list[str]:
 
 
 def _parse_params(body: str, target, name: str, line: int) -> list:
-    if target.kind == "bfp":
-        return [(int(a, 16), int(b)) for a, b in _BFP.findall(body)]
     out = []
-    for k, tok in enumerate(x.strip() for x in body.split(",")):
+    for k, tok in enumerate(target.c.split_literals(body)):
         try:
-            if target.kind == "float":
-                if not tok.endswith("f"):
-                    raise ValueError(tok)
-                out.append(np.float32(float.fromhex(tok[:-1])))
-            else:
-                out.append(int(tok.rstrip("u")))
+            out.append(target.c.parse_literal(tok))
         except ValueError:
             raise ParseError(f"{name} row {k} (line {line}): {tok!r} is not a {target.name} literal") from None
     return out

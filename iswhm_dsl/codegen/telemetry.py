@@ -77,7 +77,7 @@ def layout_for(tables, bits: int = DEFAULT_BITS) -> Layout:
             else:
                 names.append(f"{v}={s}")
     t = tables.target
-    frac = None if t.kind == "float" else (31 if t.kind == "bfp" else t.frac_bits)
+    frac = None if t.float_posterior else t.posterior_frac_bits
     return Layout(tuple(faults), tuple(names), bits, frac)
 
 

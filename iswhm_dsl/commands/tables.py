@@ -76,7 +76,7 @@ class Artifacts:
     def bounds_ok(self) -> bool:
         if self.eps is None:
             return True
-        if self.tables.target.kind == "fixed":          # the floor was chosen for eps (bounds.analyse)
+        if self.tables.target.has_floor:          # the floor was chosen for eps (bounds.analyse)
             return bool(self.bounds.achievable)
         return all(s.bound <= self.eps for s in self.bounds.slots)
 
@@ -91,7 +91,7 @@ def resolve_target(name: str, bits: int | None):
     except ValueError as exc:
         raise IswhmError.at("E504", f"--target: {exc}", hint="use q15, q31, float32 or bfp32") from None
     if bits is not None:
-        if target.kind != "fixed":
+        if not target.parameterised:
             raise IswhmError.at("E504", f"--bits applies to q15/q31, not {target.name}")
         if not (1 <= bits < target.word_bits):
             raise IswhmError.at("E504", f"--bits {bits}: a {target.word_bits}-bit word has 1..{target.word_bits - 1} "
@@ -131,14 +131,14 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     circuit_json = serialize.to_json(compile_model(model).circuit)
     circuit = serialize.from_json(circuit_json, "<compiled>")
     health = health_of(model)
-    if widest_safe and target.kind == "fixed":
+    if widest_safe and target.parameterised:
         target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)
     report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit))
     tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
-                          tb.floor_raw if target.kind == "fixed" else 0, derivatives)
+                          tb.floor_raw if target.has_floor else 0, derivatives)
     meta = {"model": tables.model, "target": target.name,
             "spec_sha256": certificate.sha256(certificate.normalised_spec(model)),
             "circuit_sha256": certificate.sha256(circuit_json)}
@@ -170,7 +170,7 @@ def summary(a: Artifacts) -> list[str]:
              f"({', '.join(r.name + ' ' + r.status for r in a.report.results)})",
              f"  certified bound on every health posterior: <= {float(worst):.3g}"
              + (f" when P(e) >= {float(tb.floor):.4g} (runtime flag: f < {tb.floor_raw} raw)"
-                if t.target.kind == "fixed" else " for every evidence set"),
+                if t.target.has_floor else " for every evidence set"),
              f"  RAM {s['ram_total']} B (v, d, scratch, observed), flash {s['flash_total']} B (const tables)",
              f"  downward pass: derivatives of {t.derivatives} variables ({len(t.down)} of "
              f"{t.n_nodes - len(t.param) - t.n_slots} inner nodes)",
@@ -184,7 +184,7 @@ def run(args: argparse.Namespace) -> int:
 
     model = load(args.spec)
     target = resolve_target(args.target, args.bits)
-    widest = target.kind == "fixed" and "@" not in args.target and args.bits is None
+    widest = target.parameterised and "@" not in args.target and args.bits is None
     art = build_artifacts(model, args.spec, target, args.target_error, args.floor,
                           telemetry_bits_of(model, args.telemetry_bits), args.bounds_search, args.seed,
                           args.derivatives, widest_safe=widest)

@@ -38,8 +38,8 @@ def generate(name: str, tname: str, directory: Path, derivatives: str = "health"
     circuit = cm.circuit
     target = get_target(tname)
     health = health_of(model)
-    tb = bounds.analyse(circuit, target, health, None, FLOOR if target.kind == "fixed" else None, derivatives)
-    tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.kind == "fixed" else 0,
+    tb = bounds.analyse(circuit, target, health, None, FLOOR if target.has_floor else None, derivatives)
+    tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.has_floor else 0,
                           derivatives)
     meta = {"model": tables.model, "target": target.name}
     files = c_render.render_all(tables, meta)
@@ -86,9 +86,9 @@ def test_generated_c_is_bit_exact_and_within_the_bound(name, tname, derivatives,
     health_cols = {v: list(range(tables.var_slot[v], tables.var_slot[v + 1])) for v in tables.health}
     ref = cm.query_batch(ev, backend="numpy")
     pe = ref.evidence_probability
-    scale = float(1 << 31) if target.kind == "bfp" else (1.0 if target.kind == "float" else float(1 << target.frac_bits))
+    scale = float(1 << target.posterior_frac_bits)
     mine = want["posterior"].astype(np.float64) / scale
-    ok_rows = pe > 0 if target.kind != "fixed" else pe >= float(FLOOR) * (1 + 1e-12)
+    ok_rows = pe > 0 if not target.has_floor else pe >= float(FLOOR) * (1 + 1e-12)
     assert ok_rows.sum() > 100
     checked = 0
     for v, cols in health_cols.items():
