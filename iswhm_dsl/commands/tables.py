@@ -122,7 +122,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
     from iswhm_dsl.ac import serialize
     from iswhm_dsl.infer.query import compile_model
-    from iswhm_dsl.codegen import c_render, certificate, telemetry
+    from iswhm_dsl.codegen import certificate, header, tables_c, telemetry
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.verify.analysis import bounds
@@ -142,9 +142,9 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     meta = {"model": tables.model, "target": target.name,
             "spec_sha256": certificate.sha256(certificate.normalised_spec(model)),
             "circuit_sha256": certificate.sha256(circuit_json)}
-    files = c_render.render_all(tables, meta)
+    files = tables_c.render_all(tables, meta)
     layout = telemetry.layout_for(tables, telemetry_bits)
-    files.update(telemetry.render_c(layout, tables.model, c_render.banner("iswhm_telemetry", meta)))
+    files.update(telemetry.render_c(layout, tables.model, header.banner("iswhm_telemetry", meta)))
     from iswhm_dsl.codegen import preprocess, preprocess_c  # the spec's evidence preprocessing, beside the tables
 
     pp_plan = preprocess.plan_of(model)

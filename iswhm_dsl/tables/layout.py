@@ -106,7 +106,7 @@ def ctype_for(values) -> str:
 
 
 CTYPE_BYTES = {"uint8_t": 1, "int8_t": 1, "uint16_t": 2, "int16_t": 2, "uint32_t": 4, "int32_t": 4}
-# the posterior division's per-cycle state in the work buffer, by target kind (c_render.DIV_FIELDS)
+# the posterior division's per-cycle state in the work buffer, by target kind (each target's CTarget.div_state)
 DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}
 
 

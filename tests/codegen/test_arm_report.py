@@ -13,7 +13,7 @@ from oracles.networks import ROOT
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import arm_report, c_render
+from iswhm_dsl.codegen import arm_report, tables_c
 from iswhm_dsl.codegen.arm_report import Insn, classify
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
 from iswhm_dsl.tables.layout import build_tables
@@ -68,7 +68,7 @@ def test_report_sizes_and_cycles(pump, target):
     need_toolchain()
     model, circuit = pump
     t = build_tables(circuit, get_target(target), model.name, clamps_of(model), health_of(model))
-    files = c_render.render_all(t, {"model": t.model, "target": t.target.name})
+    files = tables_c.render_all(t, {"model": t.model, "target": t.target.name})
     ev = arm_report.observe_all_evidence(model, 0)
     rep = arm_report.report(files, t.model, t.n_vars, {"observe all": ev})
     assert rep["available"]
@@ -98,7 +98,7 @@ def test_traced_arm_run_computes_the_emulated_result(pump):
     model, circuit = pump
     target = get_target("q31@29")
     t = build_tables(circuit, target, model.name, clamps_of(model), health_of(model))
-    files = c_render.render_all(t, {"model": t.model, "target": t.target.name})
+    files = tables_c.render_all(t, {"model": t.model, "target": t.target.name})
     ev = arm_report.observe_all_evidence(model, 3)
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)

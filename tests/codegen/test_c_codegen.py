@@ -14,7 +14,7 @@ from oracles.networks import ROOT, pgmpy_network
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import c_render, telemetry
+from iswhm_dsl.codegen import header, tables_c, telemetry
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
 from iswhm_dsl.tables.layout import build_tables
 from iswhm_dsl.targets.registry import get_target
@@ -42,9 +42,9 @@ def generate(name: str, tname: str, directory: Path, derivatives: str = "health"
     tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.has_floor else 0,
                           derivatives)
     meta = {"model": tables.model, "target": target.name}
-    files = c_render.render_all(tables, meta)
+    files = tables_c.render_all(tables, meta)
     layout = telemetry.layout_for(tables, 8)
-    files.update(telemetry.render_c(layout, tables.model, c_render.banner("iswhm_telemetry", meta)))
+    files.update(telemetry.render_c(layout, tables.model, header.banner("iswhm_telemetry", meta)))
     write_files(directory, files)
     return model, cm, target, tables, tb, layout
 

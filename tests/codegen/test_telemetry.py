@@ -14,7 +14,7 @@ from oracles.networks import ROOT
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import c_render, telemetry
+from iswhm_dsl.codegen import header, tables_c, telemetry
 from iswhm_dsl.tables.emulate import clamps_of
 from iswhm_dsl.tables.layout import build_tables
 from iswhm_dsl.targets.registry import get_target
@@ -84,8 +84,8 @@ def test_c_decoder_reads_python_packets(rover_tables, name, tmp_path):
     t = rover_tables[name]
     lay = telemetry.layout_for(t, 7)
     meta = {"model": t.model, "target": t.target.name}
-    files = c_render.render_all(t, meta)
-    files.update(telemetry.render_c(lay, t.model, c_render.banner("iswhm_telemetry", meta)))
+    files = tables_c.render_all(t, meta)
+    files.update(telemetry.render_c(lay, t.model, header.banner("iswhm_telemetry", meta)))
     write_files(tmp_path, files)
     exe = compile_harness(tmp_path, t.model, t.n_vars, DECODE_HARNESS, "decode", ["iswhm_telemetry.c", "iswhm_eval.c",
                                                                                  f"{t.model}_tables.c"])

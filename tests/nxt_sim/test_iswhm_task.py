@@ -65,7 +65,7 @@ def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built
     """The task is charged what the certified C costs on the ARM7: one reasoning cycle with no evidence,
     traced under qemu-arm (the oracle), within 1 % (EDGE_CYCLES must be re-measured when the C changes)."""
     from iswhm_dsl.commands.tables import health_of
-    from iswhm_dsl.codegen import arm_report, c_render
+    from iswhm_dsl.codegen import arm_report, tables_c
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.targets.registry import get_target
@@ -77,7 +77,7 @@ def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built
     task = IswhmTask(model, circuit, target=target, floor_raw=0)
     assert task.eval.t.name == built
     t = build_tables(circuit, get_target(built), "rover", clamps_of(model), health_of(model))
-    files = c_render.render_all(t, {"model": "rover", "target": built})
+    files = tables_c.render_all(t, {"model": "rover", "target": built})
     rep = arm_report.report(files, "rover", t.n_vars, {"none": [-1] * t.n_vars}, modes=("arm",))
     measured = rep["modes"]["arm"]["cycles"]["none"]["cycles"]
     assert task.cycles(CostModel()) == pytest.approx(measured, rel=0.01)

@@ -12,7 +12,7 @@ from oracles.networks import ROOT
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import c_render
+from iswhm_dsl.codegen import header, read_tables_c, tables_c
 from iswhm_dsl.tables.emulate import clamps_of
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
@@ -83,10 +83,10 @@ def test_c_text_parses_back_to_the_same_tables_and_circuit(rover, target):
     model, original = rover
     circuit = leaves_first(original)
     t = make(rover, target)
-    files = c_render.render_all(t, {"model": t.model, "target": t.target.name})
-    back = c_render.parse_tables_c(files[f"{t.model}_tables.c"], model.names, [v.states for v in model.variables])
+    files = tables_c.render_all(t, {"model": t.model, "target": t.target.name})
+    back = read_tables_c.parse_tables_c(files[f"{t.model}_tables.c"], model.names, [v.states for v in model.variables])
     assert first_difference(t, back) is None
-    assert c_render.header_problems(back, files[f"{t.model}_tables.h"]) == []
+    assert read_tables_c.header_problems(back, files[f"{t.model}_tables.h"]) == []
     exact = [circuit.param_exact[i] for i in range(circuit.n_nodes) if circuit.op[i] == Op.PARAM]
     rebuilt = circuit_of(back, exact)
     assert rebuilt.problems() == []
@@ -122,13 +122,13 @@ def test_first_difference_names_a_one_lsb_change(rover):
 
 def test_parse_errors_name_the_array(rover):
     t = make(rover)
-    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     at = text.index("{", text.index("rover_op[")) + 1
     broken = text[:at] + text[at:].replace("0", "x", 1)
-    with pytest.raises(c_render.ParseError, match=r"rover_op row \d+ \(line \d+\)"):
-        c_render.parse_tables_c(broken)
-    with pytest.raises(c_render.ParseError, match="banner"):
-        c_render.parse_tables_c("int x;")
+    with pytest.raises(read_tables_c.ParseError, match=r"rover_op row \d+ \(line \d+\)"):
+        read_tables_c.parse_tables_c(broken)
+    with pytest.raises(read_tables_c.ParseError, match="banner"):
+        read_tables_c.parse_tables_c("int x;")
 
 
 def test_leaves_first_keeps_the_inner_order_and_the_values(rover):
@@ -235,8 +235,8 @@ def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, 
     assert (len(t.down) < inner) == (derivatives == "health")
     # the schedule is derived data: a parsed file whose schedule differs is refused, naming the row
     meta = {"model": t.model, "target": t.target.name}
-    text = c_render.render_tables_c(t, meta)
-    back = c_render.parse_tables_c(text, t.var_names, t.var_states)
+    text = tables_c.render_tables_c(t, meta)
+    back = read_tables_c.parse_tables_c(text, t.var_names, t.var_states)
     assert back.derivatives == derivatives and back.down == t.down and first_difference(back, t) is None
 
 
@@ -254,22 +254,22 @@ def _flip_row(text: str, array: str, row: int, bit: int) -> str:
 @pytest.mark.parametrize("array", sorted(DERIVED_ARRAYS))
 def test_a_flipped_bit_in_a_derived_array_is_refused_with_its_row(rover, array):
     t = make(rover, "bfp32")
-    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     row = len(getattr(t, array)) // 2
     bad = _flip_row(text, f"{t.model}_{array}", row, 0)
-    with pytest.raises(c_render.ParseError, match=rf"{t.model}_{array} row {row}:"):
-        c_render.parse_tables_c(bad, t.var_names, t.var_states)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_{array} row {row}:"):
+        read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
 @pytest.mark.parametrize("target,array", [("q31@30", "lk_val"), ("q15@14", "lk_val"), ("q31@30", "lk_none")])
 def test_a_flipped_bit_in_a_lookup_word_is_refused_with_its_row(rover, target, array):
     """The observe-time lookup words are derived from the parameters: one changed bit is refused."""
     t = make(rover, target)
-    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     row = len(getattr(t, array)) // 2
     bad = _flip_row(text, f"{t.model}_{array}", row, 3)
-    with pytest.raises(c_render.ParseError, match=rf"{t.model}_{array} row {row}:"):
-        c_render.parse_tables_c(bad, t.var_names, t.var_states)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_{array} row {row}:"):
+        read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
 def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path):
@@ -278,11 +278,10 @@ def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path)
     import subprocess
 
     from oracles.c_harness import need_gcc, write_files
-    from iswhm_dsl.codegen import c_render
 
     gcc = need_gcc()
     t = make(rover, "q31@30")
-    write_files(tmp_path, c_render.render_all(t, {"model": t.model, "target": t.target.name}))
+    write_files(tmp_path, tables_c.render_all(t, {"model": t.model, "target": t.target.name}))
     flags = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic", "-c", str(tmp_path / f"{t.model}_tables.c")]
     sizes = {}
     for name, extra in (("plain", []), ("circuit", ["-DISWHM_CIRCUIT_TABLES"])):
@@ -290,7 +289,7 @@ def test_canonical_rows_compile_on_request_and_match_the_tables(rover, tmp_path)
         subprocess.run([gcc, *flags, *extra, "-o", str(obj)], check=True)
         sizes[name] = obj.stat().st_size
     assert sizes["circuit"] > sizes["plain"] + len(t.child) * 2
-    parsed = c_render.parse_tables_c((tmp_path / f"{t.model}_tables.c").read_text(), t.var_names, t.var_states)
+    parsed = read_tables_c.parse_tables_c((tmp_path / f"{t.model}_tables.c").read_text(), t.var_names, t.var_states)
     assert all(getattr(parsed, name) == getattr(t, name) for name in CIRCUIT_ONLY)
 
 
@@ -392,15 +391,15 @@ def test_a_flipped_guard_entry_is_refused_with_its_row(rover):
             break
         row += (1 + len(view)) if t.op[i] == Op.MUL and len(view) >= 2 else 0
     assert t.dn_vc[row] == t.v_layout().slot[lam]
-    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     bad = _flip_row(text, f"{t.model}_dn_vc", row, 1)
-    with pytest.raises(c_render.ParseError, match=rf"{t.model}_dn_vc row {row}:"):
-        c_render.parse_tables_c(bad, t.var_names, t.var_states)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_dn_vc row {row}:"):
+        read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
 def test_tables_of_another_format_version_are_refused_with_a_regenerate_hint(rover):
     t = make(rover, "q31@30")
-    text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
-    old = text.replace(c_render.FORMAT, "iswhm-tables/1", 1)
-    with pytest.raises(c_render.ParseError, match=r"iswhm-tables/1 tables, this iswhm reads iswhm-tables/2: regenerate"):
-        c_render.parse_tables_c(old, t.var_names, t.var_states)
+    text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
+    old = text.replace(header.FORMAT, "iswhm-tables/1", 1)
+    with pytest.raises(read_tables_c.ParseError, match=r"iswhm-tables/1 tables, this iswhm reads iswhm-tables/2: regenerate"):
+        read_tables_c.parse_tables_c(old, t.var_names, t.var_states)

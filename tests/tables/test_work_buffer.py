@@ -18,7 +18,7 @@ from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import c_render, telemetry
+from iswhm_dsl.codegen import header, tables_c, telemetry
 from iswhm_dsl.tables.emulate import Plan, clamps_of, downward_raw, run_batch, upward_raw
 from iswhm_dsl.tables.layout import DN_GUARD, UP_MUL_SELECT, build_tables, circuit_of, leaves_first, same_word
 from iswhm_dsl.targets.registry import get_target
@@ -265,9 +265,9 @@ def _zero_guard_rows(t, circuit, target, ev, clamps) -> list[int]:
 def _c_equals_emulation(clamps, circuit, t, tg, ev, tmp_path) -> None:
     """The generated C's f, d and posteriors on the rows ``ev`` equal the emulation's, bit for bit."""
     meta = {"model": t.model, "target": tg.name}
-    files = c_render.render_all(t, meta)
+    files = tables_c.render_all(t, meta)
     layout = telemetry.layout_for(t, 8)
-    files.update(telemetry.render_c(layout, t.model, c_render.banner("iswhm_telemetry", meta)))
+    files.update(telemetry.render_c(layout, t.model, header.banner("iswhm_telemetry", meta)))
     write_files(tmp_path, files)
     exe = compile_harness(tmp_path, t.model, t.n_vars, BATCH_HARNESS, "batch",
                           ["iswhm_eval.c", f"{t.model}_tables.c", "iswhm_telemetry.c"])

@@ -142,7 +142,7 @@ class TablesCheck(Check):
     def _rebuild(self, ctx: VerifyContext, directory: Path, cert: dict, facts: dict) -> list[Finding]:
         from iswhm_dsl.ac import serialize
         from iswhm_dsl.errors import IswhmError
-        from iswhm_dsl.codegen import c_render
+        from iswhm_dsl.codegen import read_tables_c
         from iswhm_dsl.tables.layout import build_tables, circuit_of, first_difference
 
         model = ctx.model
@@ -154,12 +154,12 @@ class TablesCheck(Check):
             return []                                          # reported as missing files
         text = tpath.read_text(encoding="utf-8", errors="replace")
         try:
-            parsed = c_render.parse_tables_c(text, model.names, [v.states for v in model.variables], check_words=False)
-        except c_render.ParseError as exc:
+            parsed = read_tables_c.parse_tables_c(text, model.names, [v.states for v in model.variables], check_words=False)
+        except read_tables_c.ParseError as exc:
             return [self.finding("ISW706", f"{tpath.name}: {exc}", Location(file=str(tpath)))]
         problems = parsed.problems()
         if hpath.is_file():
-            problems += [f"{hpath.name}: {p}" for p in c_render.header_problems(parsed, hpath.read_text())]
+            problems += [f"{hpath.name}: {p}" for p in read_tables_c.header_problems(parsed, hpath.read_text())]
         if problems:
             return [self.finding("ISW706", f"{tpath.name}: {p}", Location(file=str(tpath), table_row=_row(p)))
                     for p in problems[:10]]
@@ -193,7 +193,7 @@ class TablesCheck(Check):
                 out += [self.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, prefix, p),
                                                                              file=str(tpath), table_row=_row(p)),
                                      "regenerate with `iswhm tables`; never edit generated tables")
-                        for p in c_render.lookup_word_problems(parsed)[:5]]
+                        for p in read_tables_c.lookup_word_problems(parsed)[:5]]
             out += self._sources(directory, parsed, cert)
         exact, entries = _params_from(shipped, parsed)
         rebuilt = circuit_of(parsed, exact, entries)
@@ -202,14 +202,14 @@ class TablesCheck(Check):
         return out
 
     def _sources(self, directory: Path, parsed, cert: dict) -> list[Finding]:
-        from iswhm_dsl.codegen import c_render, telemetry
+        from iswhm_dsl.codegen import header, tables_c, telemetry
 
         meta = {"model": parsed.model, "target": parsed.target.name, "spec_sha256": cert["spec"]["sha256"],
                 "circuit_sha256": cert["circuit"]["sha256"]}
-        want = c_render.render_all(parsed, meta)
+        want = tables_c.render_all(parsed, meta)
         bits = int(cert.get("telemetry", {}).get("bits", telemetry.DEFAULT_BITS))
         want.update(telemetry.render_c(telemetry.layout_for(parsed, bits), parsed.model,
-                                       c_render.banner("iswhm_telemetry", meta)))
+                                       header.banner("iswhm_telemetry", meta)))
         out = []
         for name, text in sorted(want.items()):
             path = directory / name
