@@ -2,9 +2,9 @@
 the target's snippets and the kernels generated here.
 
 The renderer is a table from operation to C text (:data:`UPWARD`, :data:`DOWNWARD`) plus one small
-:class:`CTarget` subclass per numeric target that overrides only the word type, ONE/ZERO, the zero
-test, the literal syntax and the mul / add / div snippets (contracts/fixedpoint.md gives their exact
-integer semantics; :mod:`iswhm_dsl.targets.base` is the Python twin). Output is deterministic:
+:class:`~iswhm_dsl.targets.base.CTarget` subclass per numeric target (``target.c``) that overrides only the word type, ONE/ZERO, the zero
+test, the literal syntax and the mul / add / div snippets (docs/fixed-point.md gives their exact
+integer semantics; the target's module is the Python twin). Output is deterministic:
 the same tables give byte-identical files.
 
 Zero skipping in the generated passes is exact, not an approximation: in every target mul(0, x) = 0

@@ -1,5 +1,5 @@
 """Op semantics against C: the contract's formulas written verbatim in C99, built with gcc, run on random
-operands; targets.py (scalar and vector forms) must give the same bits. Skipped without a C compiler."""
+operands; the targets (scalar and vector forms) must give the same bits. Skipped without a C compiler."""
 from __future__ import annotations
 
 import ctypes
