@@ -14,10 +14,10 @@ from oracles.networks import ROOT, pgmpy_network
 from iswhm_dsl.commands.tables import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
-from iswhm_dsl.codegen import c_render, telemetry
+from iswhm_dsl.codegen import header, tables_c, telemetry
 from iswhm_dsl.tables.emulate import clamps_of, run_batch
 from iswhm_dsl.tables.layout import build_tables
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 from iswhm_dsl.verify.analysis import bounds
 from iswhm_dsl.verify.analysis.error_search import exact_posteriors
 
@@ -38,13 +38,13 @@ def generate(name: str, tname: str, directory: Path, derivatives: str = "health"
     circuit = cm.circuit
     target = get_target(tname)
     health = health_of(model)
-    tb = bounds.analyse(circuit, target, health, None, FLOOR if target.kind == "fixed" else None, derivatives)
-    tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.kind == "fixed" else 0,
+    tb = bounds.analyse(circuit, target, health, None, FLOOR if target.has_floor else None, derivatives)
+    tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.has_floor else 0,
                           derivatives)
     meta = {"model": tables.model, "target": target.name}
-    files = c_render.render_all(tables, meta)
+    files = tables_c.render_all(tables, meta)
     layout = telemetry.layout_for(tables, 8)
-    files.update(telemetry.render_c(layout, tables.model, c_render.banner("iswhm_telemetry", meta)))
+    files.update(telemetry.render_c(layout, tables.model, header.banner("iswhm_telemetry", meta)))
     write_files(directory, files)
     return model, cm, target, tables, tb, layout
 
@@ -86,9 +86,9 @@ def test_generated_c_is_bit_exact_and_within_the_bound(name, tname, derivatives,
     health_cols = {v: list(range(tables.var_slot[v], tables.var_slot[v + 1])) for v in tables.health}
     ref = cm.query_batch(ev, backend="numpy")
     pe = ref.evidence_probability
-    scale = float(1 << 31) if target.kind == "bfp" else (1.0 if target.kind == "float" else float(1 << target.frac_bits))
+    scale = float(1 << target.posterior_frac_bits)
     mine = want["posterior"].astype(np.float64) / scale
-    ok_rows = pe > 0 if target.kind != "fixed" else pe >= float(FLOOR) * (1 + 1e-12)
+    ok_rows = pe > 0 if not target.has_floor else pe >= float(FLOOR) * (1 + 1e-12)
     assert ok_rows.sum() > 100
     checked = 0
     for v, cols in health_cols.items():

@@ -1,5 +1,5 @@
 """Op semantics against C: the contract's formulas written verbatim in C99, built with gcc, run on random
-operands; targets.py (scalar and vector forms) must give the same bits. Skipped without a C compiler."""
+operands; the targets (scalar and vector forms) must give the same bits. Skipped without a C compiler."""
 from __future__ import annotations
 
 import ctypes
@@ -9,7 +9,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from iswhm_dsl.targets.base import get_target
+from iswhm_dsl.targets.registry import get_target
 
 C_SOURCE = r"""
 #include <stdint.h>
