@@ -40,7 +40,8 @@ def checked_circuit(model, spec: str, path: str):
     from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
     from iswhm_dsl.verify.checks.model import ModelCheck
     from iswhm_dsl.verify.checks.structure import StructureCheck
-    from iswhm_dsl.verify.pipeline import Pipeline, VerifyContext, VerifyOptions
+    from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
+    from iswhm_dsl.verify.pipeline import Pipeline
 
     ctx = VerifyContext(model, VerifyOptions(circuit_path=path), spec_path=spec)
     report = Pipeline([ModelCheck(), StructureCheck(), EquivalenceCheck()]).run(ctx)

@@ -125,7 +125,8 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.verify.analysis import bounds
-    from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions, default_pipeline
+    from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
+    from iswhm_dsl.verify.pipeline import default_pipeline
 
     circuit_json = serialize.to_json(compile_model(model).circuit)
     circuit = serialize.from_json(circuit_json, "<compiled>")

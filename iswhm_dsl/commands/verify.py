@@ -53,7 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
-    from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions, check_classes, default_pipeline, load_spec
+    from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
+    from iswhm_dsl.verify.pipeline import check_classes, default_pipeline, load_spec
     from iswhm_dsl.verify.outputs import json_report, junit, sarif, text
 
     extra: dict = {}

@@ -15,7 +15,7 @@ from iswhm_dsl.ac import serialize
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.verify.analysis import field, field_ve, polynomial
 from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
-from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions
+from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
 
 from oracles.verify_support import figure1_model, naive_circuit, random_model
 

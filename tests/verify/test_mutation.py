@@ -20,7 +20,7 @@ from iswhm_dsl.ac import serialize
 from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
-from iswhm_dsl.verify.pipeline import VerifyContext, VerifyOptions
+from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
 
 from oracles.verify_support import random_model
 

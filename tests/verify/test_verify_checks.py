@@ -13,7 +13,9 @@ from iswhm_dsl.verify.checks.diagnosability import DiagnosabilityCheck
 from iswhm_dsl.verify.checks.kinds import KindsCheck
 from iswhm_dsl.verify.checks.model import ModelCheck
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, Pipeline, VerifyContext, VerifyOptions, check_classes
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
+from iswhm_dsl.verify.pipeline import Pipeline, check_classes
 
 from oracles.verify_support import figure1_model, naive_circuit
 

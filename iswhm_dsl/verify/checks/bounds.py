@@ -16,7 +16,8 @@ import numpy as np
 from iswhm_dsl.numbers import unit_fraction_arg
 from iswhm_dsl.verify.analysis import bounds, error_search, z3_lemmas
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, SkipCheck, VerifyContext
+from iswhm_dsl.verify.check_base import Check, SkipCheck
+from iswhm_dsl.verify.context import VerifyContext
 
 MAX_SEARCH_NODES = 20_000
 DEFAULT_SEARCH = 2048

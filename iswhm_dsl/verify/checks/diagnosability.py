@@ -31,7 +31,8 @@ import numpy as np
 from iswhm_dsl.model import Kind
 from iswhm_dsl.verify.analysis import field
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, SkipCheck, VerifyContext
+from iswhm_dsl.verify.check_base import Check, SkipCheck
+from iswhm_dsl.verify.context import VerifyContext
 
 PRIMES = (field.P31, field.P31B)
 CHUNK = 2048          # evidence sets per circuit evaluation (fewer for big circuits: field.batch_size)

@@ -17,7 +17,8 @@ import numpy as np
 
 from iswhm_dsl.verify.analysis import field, field_ve, polynomial
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext
 
 MODES = ("value", "theta")
 

@@ -10,7 +10,8 @@ from __future__ import annotations
 from iswhm_dsl.model import Kind, Model, Variable
 from iswhm_dsl.verify.checks.graph import children_map, parents_map, reach
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext
 
 
 def observable(v: Variable) -> bool:

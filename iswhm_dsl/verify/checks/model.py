@@ -10,7 +10,8 @@ from fractions import Fraction
 
 from iswhm_dsl.model import Model, Variable
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext
 
 # Model.problems() code -> verifier code (rows E204-E206 are re-done below, not mapped).
 MAPPED = {"E200": "ISW101", "E201": "ISW102", "E202": "ISW103", "E203": "ISW104", "E207": "ISW108",

@@ -14,7 +14,8 @@ from fractions import Fraction
 import numpy as np
 
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext
 
 PER_CODE_LIMIT = 20    # findings of one code beyond this are summarised in one line
 

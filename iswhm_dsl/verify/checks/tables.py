@@ -15,7 +15,8 @@ from fractions import Fraction
 from pathlib import Path
 
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext, VerifyOptions
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
 
 
 class TablesCheck(Check):
