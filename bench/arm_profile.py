@@ -18,7 +18,7 @@ from fractions import Fraction
 from pathlib import Path
 
 from iswhm_dsl.bundled import ROVER_SPEC
-from iswhm_dsl.commands.tables import build_artifacts, resolve_target, telemetry_bits_of
+from iswhm_dsl.release.build import build_artifacts, resolve_target, telemetry_bits_of
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import arm_report
 

@@ -8,13 +8,10 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import dataclass
-from fractions import Fraction
 
 from iswhm_dsl.numbers import unit_fraction_arg
-
-DEFAULT_EPS = Fraction(1, 10_000)
-DEFAULT_SEARCH = 256
+from iswhm_dsl.release.build import (DEFAULT_EPS, DEFAULT_SEARCH, Artifacts, build_artifacts, resolve_target,
+                                     telemetry_bits_of)
 
 
 def _int_in(lo: int, hi: int):
@@ -54,110 +51,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--report", action="store_true",
                    help="also print sizes, the ARM7TDMI build (arm-none-eabi-gcc) and the cycle estimate (qemu-arm)")
     p.set_defaults(func=run)
-
-
-@dataclass
-class Artifacts:
-    """Everything one run produces (files by name, plus what the summary prints)."""
-
-    files: dict
-    tables: object
-    bounds: object
-    report: object
-    model: object
-    layout: object
-    eps: Fraction | None
-
-    @property
-    def passed(self) -> bool:
-        return bool(self.report.passed) and self.bounds_ok
-
-    @property
-    def bounds_ok(self) -> bool:
-        if self.eps is None:
-            return True
-        if self.tables.target.kind == "fixed":          # the floor was chosen for eps (bounds.analyse)
-            return bool(self.bounds.achievable)
-        return all(s.bound <= self.eps for s in self.bounds.slots)
-
-
-def resolve_target(name: str, bits: int | None):
-    from iswhm_dsl.errors import IswhmError
-    from iswhm_dsl.targets.base import FixedTarget, get_target
-
-    try:
-        target = get_target(name)
-    except ValueError as exc:
-        raise IswhmError.at("E504", f"--target: {exc}", hint="use q15, q31, float32 or bfp32") from None
-    if bits is not None:
-        if target.kind != "fixed":
-            raise IswhmError.at("E504", f"--bits applies to q15/q31, not {target.name}")
-        if not (1 <= bits < target.word_bits):
-            raise IswhmError.at("E504", f"--bits {bits}: a {target.word_bits}-bit word has 1..{target.word_bits - 1} "
-                                "fractional bits")
-        target = FixedTarget(word_bits=target.word_bits, frac_bits=bits, base=target.base)
-    return target
-
-
-def health_of(model) -> list[int]:
-    from iswhm_dsl.model import Kind
-
-    return [i for i, v in enumerate(model.variables) if v.kind == Kind.HEALTH] or list(range(len(model.variables)))
-
-
-def telemetry_bits_of(model, option: int | None) -> int:
-    """--telemetry-bits, else the spec's ``telemetry_bits`` (checked to 1..16 by the elaborator), else 8."""
-    from iswhm_dsl.codegen.telemetry import DEFAULT_BITS
-
-    if option is not None:
-        return option
-    return model.telemetry_bits if model.telemetry_bits is not None else DEFAULT_BITS
-
-
-def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAULT_EPS, floor: Fraction | None = None,
-                    telemetry_bits: int = 8, bounds_search: int = DEFAULT_SEARCH, seed: int = 0,
-                    derivatives: str = "health", widest_safe: bool = False) -> Artifacts:
-    """Compile, verify, bound and render (nothing is written). ``widest_safe``: a q target given without
-    its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
-    from iswhm_dsl.ac import serialize
-    from iswhm_dsl.infer.query import compile_model
-    from iswhm_dsl.codegen import c_render, certificate, telemetry
-    from iswhm_dsl.tables.emulate import clamps_of
-    from iswhm_dsl.tables.layout import build_tables
-    from iswhm_dsl.verify.analysis import bounds
-    from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
-    from iswhm_dsl.verify.pipeline import default_pipeline
-
-    circuit_json = serialize.to_json(compile_model(model).circuit)
-    circuit = serialize.from_json(circuit_json, "<compiled>")
-    health = health_of(model)
-    if widest_safe and target.kind == "fixed":
-        target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
-    tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
-    extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
-    options = VerifyOptions(seed=seed, extra=extra)
-    report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit))
-    tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
-                          tb.floor_raw if target.kind == "fixed" else 0, derivatives)
-    meta = {"model": tables.model, "target": target.name,
-            "spec_sha256": certificate.sha256(certificate.normalised_spec(model)),
-            "circuit_sha256": certificate.sha256(circuit_json)}
-    files = c_render.render_all(tables, meta)
-    layout = telemetry.layout_for(tables, telemetry_bits)
-    files.update(telemetry.render_c(layout, tables.model, c_render.banner("iswhm_telemetry", meta)))
-    from iswhm_dsl.codegen import preprocess, preprocess_c  # the spec's evidence preprocessing, beside the tables
-
-    pp_plan = preprocess.plan_of(model)
-    if pp_plan.vars:
-        files.update(preprocess_c.render(pp_plan))
-    files[f"{tables.model}.circuit.json"] = circuit_json
-    sizes = tables.sizes()
-    cert = certificate.build(model, tables, circuit_json, files, report, tb, layout.to_dict(), eps,
-                             {"ram_bytes": sizes["ram_total"], "flash_bytes": sizes["flash_total"],
-                              "ram": sizes["ram"], "flash": sizes["flash"], "method": "table bytes computed from "
-                              "the C types (docs/tables.md); `iswhm tables --report` measures the ARM build"})
-    files[f"{tables.model}.cert.json"] = cert
-    return Artifacts(files, tables, tb, report, model, layout, eps)
 
 
 def summary(a: Artifacts) -> list[str]:

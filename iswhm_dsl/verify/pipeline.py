@@ -26,7 +26,7 @@ from iswhm_dsl.verify.findings import Finding, Rule, sort_key
 # Checks that live in modules written later; "module:Class". Missing modules are skipped.
 OPTIONAL_CHECKS: tuple[str, ...] = (
     "iswhm_dsl.verify.analysis.bounds:BoundsCheck",
-    "iswhm_dsl.verify.checks.tables:TablesCheck",
+    "iswhm_dsl.release.tables_check:TablesCheck",
 )
 
 CORE_CHECKS: tuple[str, ...] = (

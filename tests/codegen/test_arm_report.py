@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from oracles.networks import ROOT
-from iswhm_dsl.commands.tables import health_of
+from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import arm_report, c_render

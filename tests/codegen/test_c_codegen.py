@@ -11,7 +11,7 @@ import pytest
 
 from oracles.c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_evidence, write_files
 from oracles.networks import ROOT, pgmpy_network
-from iswhm_dsl.commands.tables import health_of
+from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry

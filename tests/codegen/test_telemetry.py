@@ -11,7 +11,7 @@ import pytest
 
 from oracles.c_harness import DECODE_HARNESS, compile_harness, run_rows, write_files
 from oracles.networks import ROOT
-from iswhm_dsl.commands.tables import health_of
+from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry

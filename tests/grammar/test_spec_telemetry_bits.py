@@ -2,7 +2,7 @@
 import pytest
 
 from iswhm_dsl import loader
-from iswhm_dsl.commands.tables import telemetry_bits_of
+from iswhm_dsl.release.build import telemetry_bits_of
 from iswhm_dsl.errors import IswhmError
 
 YAML = """model: tiny

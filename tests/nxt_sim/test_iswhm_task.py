@@ -64,7 +64,7 @@ def run_world(task, ms=3000, faults=()):
 def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built):
     """The task is charged what the certified C costs on the ARM7: one reasoning cycle with no evidence,
     traced under qemu-arm (the oracle), within 1 % (EDGE_CYCLES must be re-measured when the C changes)."""
-    from iswhm_dsl.commands.tables import health_of
+    from iswhm_dsl.release.build import health_of
     from iswhm_dsl.codegen import arm_report, c_render
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables

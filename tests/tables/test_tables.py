@@ -39,7 +39,7 @@ def rover():
 
 def make(rover, target="q31@30"):
     model, circuit = rover
-    from iswhm_dsl.commands.tables import health_of
+    from iswhm_dsl.release.build import health_of
 
     return build_tables(circuit, get_target(target), model.name, clamps_of(model), health_of(model), 123)
 
@@ -204,7 +204,7 @@ def _reaches(tables, served_nodes) -> list[bool]:
 @pytest.mark.parametrize("derivatives", ["health", "all"])
 def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, derivatives):
     model, circuit = rover
-    from iswhm_dsl.commands.tables import health_of
+    from iswhm_dsl.release.build import health_of
 
     t = build_tables(circuit, get_target("q31@30"), model.name, clamps_of(model), health_of(model), 1, derivatives)
     vars_ = health_of(model) if derivatives == "health" else range(t.n_vars)

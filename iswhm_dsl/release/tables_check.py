@@ -172,7 +172,7 @@ class TablesCheck(Check):
         except IswhmError as exc:
             return [self.finding("ISW708", f"{cpath.name} is not a usable circuit: {exc.diagnostics[0].message}",
                                  Location(file=str(cpath)))]
-        from iswhm_dsl.commands.tables import health_of
+        from iswhm_dsl.release.build import health_of
         from iswhm_dsl.tables.emulate import clamps_of
 
         out: list[Finding] = []
@@ -245,7 +245,7 @@ class TablesCheck(Check):
                 for f in found if f.severity == "error"]
 
     def _bounds(self, ctx: VerifyContext, rebuilt, parsed, cert: dict, tpath: Path) -> list[Finding]:
-        from iswhm_dsl.commands.tables import health_of
+        from iswhm_dsl.release.build import health_of
         from iswhm_dsl.verify.analysis import bounds
 
         b = cert.get("bounds", {})
