@@ -8,28 +8,21 @@ dependencies inside ``func`` so ``iswhm --help`` stays fast. Bad input (:class:`
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 
 from iswhm_dsl import __version__
+from iswhm_dsl.commands import (campaign, check, compile, convert, demo, query, schedule, show, simulate, stats,
+                                tables, verify)
 from iswhm_dsl.errors import IswhmError
 
-COMMANDS = ("demo", "check", "show", "convert", "compile", "query", "stats", "verify", "tables",
-            "simulate", "schedule", "campaign")
+COMMANDS = (demo, check, show, convert, compile, query, stats, verify, tables, simulate, schedule, campaign)
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="iswhm", description="Bayesian software and sensor health management")
     parser.add_argument("--version", action="version", version=f"iswhm {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        modname = f"iswhm_dsl.commands.{name}"
-        try:
-            module = importlib.import_module(modname)
-        except ModuleNotFoundError as exc:
-            if exc.name == modname:
-                continue  # a stage not built yet
-            raise
+    for module in COMMANDS:
         module.register(sub)
     return parser
 

@@ -1,12 +1,12 @@
 """``iswhm verify SPEC``: run the V&V pipeline (model, node kinds, circuit structure, equivalence,
-diagnosability, and any plug-in checks such as fixed-point bounds) and report.
+diagnosability, fixed-point bounds when asked for, and with ``--tables DIR`` the release's tables check) and report.
 
 Exit status: 0 when every error-level check passed, 1 when a check failed (``--strict``: also on
 warnings), 2 for unusable input (spec that cannot be read or parsed, bad options). Reports
 (``--json``, ``--junit FILE``, ``--sarif FILE``) are written atomically.
 
-Plug-in checks (``iswhm_dsl.verify.pipeline.OPTIONAL_CHECKS``) add their own options here through
-``Check.add_arguments``; their values reach them in ``VerifyOptions.extra``.
+Checks add their own options here through ``Check.add_arguments``; their values reach them in
+``VerifyOptions.extra``.
 """
 from __future__ import annotations
 
@@ -44,21 +44,28 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "single and pairwise marginals above (default 4096)")
     p.add_argument("--timings", action="store_true", help="include durations (reports are then not byte-stable)")
     p.add_argument("--quiet", action="store_true", help="text output without notes")
-    from iswhm_dsl.verify.pipeline import check_classes
-
-    for cls in check_classes():          # plug-ins (bounds: --bits, --target-error; tables: --tables)
+    for cls in _check_classes():          # bounds: --bits, --target-error, ...; tables: --tables
         cls.add_arguments(p)
     p.set_defaults(func=run)
+
+
+def _check_classes() -> tuple:
+    """The verifier's checks, then the release's tables check (added to the pipeline by ``--tables``)."""
+    from iswhm_dsl.release.tables_check import TablesCheck
+    from iswhm_dsl.verify.pipeline import CHECKS
+
+    return CHECKS + (TablesCheck,)
 
 
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
-    from iswhm_dsl.verify.pipeline import check_classes, default_pipeline, load_spec
+    from iswhm_dsl.release.tables_check import TablesCheck
+    from iswhm_dsl.verify.pipeline import default_pipeline, load_spec
     from iswhm_dsl.verify.outputs import json_report, junit, sarif, text
 
     extra: dict = {}
-    for cls in check_classes():
+    for cls in _check_classes():
         extra.update(cls.options_from_args(args))
     options = VerifyOptions(circuit_path=args.circuit, strict=args.strict, max_joint=args.max_joint,
                             trials=args.trials, seed=args.seed, max_observable_joint=args.max_observable_joint,
@@ -66,10 +73,8 @@ def run(args: argparse.Namespace) -> int:
     model, refused = load_spec(args.spec)     # bad spec text -> IswhmError -> exit 2 in cli.main
     ctx = VerifyContext(model, options, spec_path=args.spec, load_diagnostics=refused)
     pipeline = default_pipeline()
-    from iswhm_dsl.verify.pipeline import PLUGIN_ERRORS
-
-    for spec, why in sorted(PLUGIN_ERRORS.items()):
-        print(f"iswhm verify: warning: plug-in check {spec} not loaded ({why})", file=sys.stderr)
+    if args.tables:
+        pipeline.add(TablesCheck())
     report = pipeline.run(ctx)
     if args.junit:
         atomic_write(args.junit, junit.render(report, args.timings))

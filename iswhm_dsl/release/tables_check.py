@@ -338,5 +338,4 @@ def _row_span(path: Path, text: str, prefix: str, diff: str):
     return None
 
 
-# ---- hooks for `iswhm verify` while the pipeline's plug-in list names iswhm_dsl.verify.tables ----------
 __all__ = ["TablesCheck"]

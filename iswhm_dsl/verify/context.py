@@ -157,15 +157,9 @@ class VerifyContext:
 
 
 def _compile(model: Model):
-    """The compiler's circuit for a model (through the public API when it exists)."""
-    try:
-        from iswhm_dsl.infer.query import compile_model
-    except ModuleNotFoundError as exc:
-        if exc.name != "iswhm_dsl.infer.query":
-            raise
-        from iswhm_dsl.ac.compiler import compile_circuit
+    """The compiler's circuit for a model, as the public query API builds it."""
+    from iswhm_dsl.infer.query import compile_model
 
-        return compile_circuit(model)
     return compile_model(model).circuit
 
 

@@ -1,41 +1,36 @@
 """The verification pipeline: an ordered list of named checks run on a shared context.
 
-Each check is a :class:`Check` with a ``name``, the documented :class:`~iswhm_dsl.verify.findings.Rule`
-set it enforces, and ``run(ctx) -> list[Finding]``. The pipeline runs the checks in order, skips those
-whose prerequisites are missing (an invalid model, an unusable circuit, an option not given) and
-collects a :class:`CheckResult` per check. Verdict: failed when any finding is an error (or, with
-``strict``, a warning), or when a check that had to run could not.
+Each check is a :class:`~iswhm_dsl.verify.check_base.Check` with a ``name``, the documented
+:class:`~iswhm_dsl.verify.findings.Rule` set it enforces, and ``run(ctx) -> list[Finding]``. The
+pipeline runs the checks in order, skips those whose prerequisites are missing (an invalid model, an
+unusable circuit, an option not given) and collects a :class:`CheckResult` per check. Verdict: failed
+when any finding is an error (or, with ``strict``, a warning), or when a check that had to run could not.
 
-Extension point: a later check (fixed-point bounds ``ISW6xx``, tables ``ISW7xx``) is a module with a
-``Check`` subclass listed in :data:`OPTIONAL_CHECKS`; it is picked up when the module exists, may add
-its own command-line options (:meth:`Check.add_arguments` / :meth:`Check.options_from_args`, stored in
-``VerifyOptions.extra``) and decides with :meth:`Check.enabled` whether it runs.
+:data:`CHECKS` lists the verifier's checks in order. A check may add its own command-line options
+(:meth:`Check.add_arguments` / :meth:`Check.options_from_args`, stored in ``VerifyOptions.extra``) and
+decides with :meth:`Check.enabled` whether it runs (the fixed-point ``bounds`` check, ISW6xx, only when
+asked for). A later layer adds its own checks with :meth:`Pipeline.add` (``iswhm verify --tables``
+adds the release's tables check, ISW7xx).
 """
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 from iswhm_dsl.model import Model
 from iswhm_dsl.verify.check_base import Check, SkipCheck
+from iswhm_dsl.verify.checks.bounds import BoundsCheck
+from iswhm_dsl.verify.checks.diagnosability import DiagnosabilityCheck
+from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
+from iswhm_dsl.verify.checks.kinds import KindsCheck
+from iswhm_dsl.verify.checks.model import ModelCheck
+from iswhm_dsl.verify.checks.structure import StructureCheck
 from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
 from iswhm_dsl.verify.findings import Finding, Rule, sort_key
 
-# Checks that live in modules written later; "module:Class". Missing modules are skipped.
-OPTIONAL_CHECKS: tuple[str, ...] = (
-    "iswhm_dsl.verify.analysis.bounds:BoundsCheck",
-    "iswhm_dsl.release.tables_check:TablesCheck",
-)
-
-CORE_CHECKS: tuple[str, ...] = (
-    "iswhm_dsl.verify.checks.model:ModelCheck",
-    "iswhm_dsl.verify.checks.kinds:KindsCheck",
-    "iswhm_dsl.verify.checks.structure:StructureCheck",
-    "iswhm_dsl.verify.checks.equivalence:EquivalenceCheck",
-    "iswhm_dsl.verify.checks.diagnosability:DiagnosabilityCheck",
-)
+CHECKS: tuple[type[Check], ...] = (ModelCheck, KindsCheck, StructureCheck, EquivalenceCheck, DiagnosabilityCheck,
+                                   BoundsCheck)
 
 
 @dataclass
@@ -132,45 +127,9 @@ class Pipeline:
                       ctx.options.strict)
 
 
-PLUGIN_ERRORS: dict[str, str] = {}     # optional check -> why it could not be loaded (shown by the CLI)
-
-
-def _load(spec: str) -> type[Check] | None:
-    modname, _, cls = spec.partition(":")
-    try:
-        module = importlib.import_module(modname)
-        return getattr(module, cls)
-    except ModuleNotFoundError as exc:
-        if exc.name == modname:
-            return None                          # not written yet
-        if spec in CORE_CHECKS:
-            raise
-        PLUGIN_ERRORS[spec] = f"{type(exc).__name__}: {exc}"
-    except (ImportError, AttributeError) as exc:
-        if spec in CORE_CHECKS:
-            raise
-        PLUGIN_ERRORS[spec] = f"{type(exc).__name__}: {exc}"
-    return None
-
-
-def check_classes() -> list[type[Check]]:
-    """Core checks in order, then the optional plug-ins whose modules exist."""
-    out = []
-    for spec in CORE_CHECKS + OPTIONAL_CHECKS:
-        cls = _load(spec)
-        if cls is not None:
-            out.append(cls)
-    return out
-
-
 def default_pipeline() -> Pipeline:
-    return Pipeline(cls() for cls in check_classes())
-
-
-def all_rules() -> list[tuple[str, Rule]]:
-    """(check name, rule) for every rule of every available check, in code order."""
-    out = [(cls.name, r) for cls in check_classes() for r in cls.rules]
-    return sorted(out, key=lambda t: t[1].code)
+    """The verifier's checks (:data:`CHECKS`) in order."""
+    return Pipeline(cls() for cls in CHECKS)
 
 
 MODEL_INVARIANT_CODES = frozenset({f"E2{k:02d}" for k in range(11)} | {"W211"})
@@ -199,4 +158,4 @@ def verify(model: Model, options: VerifyOptions | None = None, spec_path: str | 
     return default_pipeline().run(ctx)
 
 
-__all__ = ["CheckResult", "Pipeline", "Report", "all_rules", "check_classes", "default_pipeline", "load_spec", "verify"]
+__all__ = ["CHECKS", "CheckResult", "Pipeline", "Report", "default_pipeline", "load_spec", "verify"]

@@ -8,12 +8,13 @@ import pytest
 from oracles.networks import SPECS, pgmpy_network
 from iswhm_dsl import cli
 from iswhm_dsl.ac import serialize
+from iswhm_dsl.commands import compile as compile_command, query, stats
 
 
 @pytest.fixture
 def main(monkeypatch):
     """cli.main with only these commands registered (other stages' commands are not under test here)."""
-    monkeypatch.setattr(cli, "COMMANDS", ("compile", "query", "stats"))
+    monkeypatch.setattr(cli, "COMMANDS", (compile_command, query, stats))
     return cli.main
 
 

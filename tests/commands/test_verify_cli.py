@@ -163,11 +163,11 @@ def test_json_report_states_methods(capsys):
 
 
 def test_docs_document_every_code():
-    from iswhm_dsl.verify.pipeline import CORE_CHECKS, _load
+    from iswhm_dsl.release.tables_check import TablesCheck
+    from iswhm_dsl.verify.pipeline import CHECKS
 
     doc = (ROOT / "docs" / "verify.md").read_text()
-    for spec in CORE_CHECKS:
-        cls = _load(spec)
+    for cls in CHECKS + (TablesCheck,):
         for rule in cls.rules:
             assert f'<a id="{rule.code.lower()}"></a>{rule.code} | {rule.severity} | **{rule.title}.**' in doc, rule.code
 

@@ -15,7 +15,7 @@ from iswhm_dsl.verify.checks.model import ModelCheck
 from iswhm_dsl.verify.findings import Finding, Location, Rule
 from iswhm_dsl.verify.check_base import Check
 from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
-from iswhm_dsl.verify.pipeline import Pipeline, check_classes
+from iswhm_dsl.verify.pipeline import CHECKS, Pipeline, default_pipeline
 
 from oracles.verify_support import figure1_model, naive_circuit
 
@@ -225,12 +225,10 @@ class FakePlugin(Check):
 
 
 def test_a_plug_in_check_registers_and_runs():
-    from iswhm_dsl.verify.pipeline import CORE_CHECKS, _load
-
     m = figure1_model()
-    pipe = Pipeline(_load(spec)() for spec in CORE_CHECKS)
+    pipe = default_pipeline()
     pipe.add(FakePlugin(), after="equivalence")
-    assert pipe.names() == ["model", "kinds", "structure", "equivalence", "fake", "diagnosability"]
+    assert pipe.names() == ["model", "kinds", "structure", "equivalence", "fake", "diagnosability", "bounds"]
     off = pipe.run(VerifyContext(m, circuit=naive_circuit(m)))
     assert "fake" not in [r.name for r in off.results] and off.passed
     on = pipe.run(VerifyContext(m, VerifyOptions(extra={"fake_bits": 15}), circuit=naive_circuit(m)))
@@ -239,14 +237,12 @@ def test_a_plug_in_check_registers_and_runs():
     assert isinstance(res.findings[0], Finding)
 
 
-def test_installed_plug_ins_stay_off_unless_asked_for():
-    """Plug-ins listed in OPTIONAL_CHECKS (bounds, tables) do not run without their options."""
+def test_the_bounds_check_stays_off_unless_asked_for():
+    """The pipeline lists the bounds check (ISW6xx), which does not run without its options."""
     m = figure1_model()
-    from iswhm_dsl.verify.pipeline import default_pipeline
-
     report = default_pipeline().run(VerifyContext(m, circuit=naive_circuit(m)))
     assert [r.name for r in report.results] == ["model", "kinds", "structure", "equivalence", "diagnosability"]
-    assert {c.name for c in check_classes()} >= {"model", "kinds", "structure", "equivalence", "diagnosability"}
+    assert [c.name for c in CHECKS] == ["model", "kinds", "structure", "equivalence", "diagnosability", "bounds"]
 
 
 def test_marginal_method_only_coarsens_the_exact_partition():

@@ -27,7 +27,7 @@ class StructureCheck(Check):
         Rule("ISW400", "error", "circuit unreadable or not compilable",
              "The circuit file parses as iswhm-ac/1 JSON (or the spec compiles)."),
         Rule("ISW401", "error", "circuit invariant broken",
-             "Flat-array invariants of contracts/circuit.md: CSR offsets, topological order, leaf data."),
+             "Flat-array invariants of the circuit (Circuit.problems()): CSR offsets, topological order, leaf data."),
         Rule("ISW402", "warning", "node unreachable from the root",
              "Every ADD/MUL/PARAM node is used by the output; dead nodes waste memory on board."),
         Rule("ISW403", "error", "circuit compiled from a different model",
