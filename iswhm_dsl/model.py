@@ -114,6 +114,12 @@ class Model:
     def of_kind(self, kind: Kind) -> list[Variable]:
         return [v for v in self.variables if v.kind is kind]
 
+    def health_outputs(self) -> list[int]:
+        """Indices of the variables whose posteriors are the model's health outputs (tables, bounds,
+        certificate, simulator, default MPE variables): the HEALTH nodes; a model with none (e.g. an
+        imported BIF, which has no kinds) reports every variable."""
+        return [i for i, v in enumerate(self.variables) if v.kind is Kind.HEALTH] or list(range(len(self.variables)))
+
     def children(self, name: str) -> list[str]:
         return [v.name for v in self.variables if name in v.parents]
 

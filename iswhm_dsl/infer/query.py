@@ -22,7 +22,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.model import Kind, Model
+from iswhm_dsl.model import Model
 
 BACKENDS = ("auto", "numpy", "c")
 
@@ -104,8 +104,7 @@ class CompiledModel:
         self.max_edges = max_edges
         self.compile_seconds = compile_seconds
         if mpe_vars is None:
-            health = [v.name for v in model.of_kind(Kind.HEALTH)]
-            mpe_vars = health or model.names
+            mpe_vars = [model.names[i] for i in model.health_outputs()]
         self.mpe_vars = tuple(mpe_vars)
         self._lock = threading.Lock()
         self._kernels: dict[int, object] = {}

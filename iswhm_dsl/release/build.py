@@ -56,12 +56,6 @@ def resolve_target(name: str, bits: int | None):
     return target
 
 
-def health_of(model) -> list[int]:
-    from iswhm_dsl.model import Kind
-
-    return [i for i, v in enumerate(model.variables) if v.kind == Kind.HEALTH] or list(range(len(model.variables)))
-
-
 def telemetry_bits_of(model, option: int | None) -> int:
     """--telemetry-bits, else the spec's ``telemetry_bits`` (checked to 1..16 by the elaborator), else 8."""
     from iswhm_dsl.codegen.telemetry import DEFAULT_BITS
@@ -87,7 +81,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
 
     circuit_json = serialize.to_json(compile_model(model).circuit)
     circuit = serialize.from_json(circuit_json, "<compiled>")
-    health = health_of(model)
+    health = model.health_outputs()
     if widest_safe and target.kind == "fixed":
         target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)

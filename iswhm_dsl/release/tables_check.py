@@ -172,12 +172,11 @@ class TablesCheck(Check):
         except IswhmError as exc:
             return [self.finding("ISW708", f"{cpath.name} is not a usable circuit: {exc.diagnostics[0].message}",
                                  Location(file=str(cpath)))]
-        from iswhm_dsl.release.build import health_of
         from iswhm_dsl.tables.emulate import clamps_of
 
         out: list[Finding] = []
         try:
-            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), health_of(model),
+            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), model.health_outputs(),
                                     parsed.floor_raw, parsed.derivatives)
         except IswhmError as exc:
             expected = None
@@ -245,13 +244,12 @@ class TablesCheck(Check):
                 for f in found if f.severity == "error"]
 
     def _bounds(self, ctx: VerifyContext, rebuilt, parsed, cert: dict, tpath: Path) -> list[Finding]:
-        from iswhm_dsl.release.build import health_of
         from iswhm_dsl.verify.analysis import bounds
 
         b = cert.get("bounds", {})
         eps = Fraction(b["target_error"]) if b.get("target_error") else None
         floor = Fraction(b["floor"]) if b.get("floor") else None
-        tb = bounds.analyse(rebuilt, parsed.target, health_of(ctx.model), eps, floor, parsed.derivatives)
+        tb = bounds.analyse(rebuilt, parsed.target, ctx.model.health_outputs(), eps, floor, parsed.derivatives)
         got = tb.certificate(ctx.model.names)
         out = []
         differ = [name for name, entry in sorted(got["posteriors"].items())

@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from oracles.networks import ROOT
-from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import arm_report, c_render
@@ -67,7 +66,7 @@ def pump():
 def test_report_sizes_and_cycles(pump, target):
     need_toolchain()
     model, circuit = pump
-    t = build_tables(circuit, get_target(target), model.name, clamps_of(model), health_of(model))
+    t = build_tables(circuit, get_target(target), model.name, clamps_of(model), model.health_outputs())
     files = c_render.render_all(t, {"model": t.model, "target": t.target.name})
     ev = arm_report.observe_all_evidence(model, 0)
     rep = arm_report.report(files, t.model, t.n_vars, {"observe all": ev})
@@ -97,7 +96,7 @@ def test_traced_arm_run_computes_the_emulated_result(pump):
     need_toolchain()
     model, circuit = pump
     target = get_target("q31@29")
-    t = build_tables(circuit, target, model.name, clamps_of(model), health_of(model))
+    t = build_tables(circuit, target, model.name, clamps_of(model), model.health_outputs())
     files = c_render.render_all(t, {"model": t.model, "target": t.target.name})
     ev = arm_report.observe_all_evidence(model, 3)
     with tempfile.TemporaryDirectory() as tmp:

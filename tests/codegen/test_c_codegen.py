@@ -11,7 +11,6 @@ import pytest
 
 from oracles.c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_evidence, write_files
 from oracles.networks import ROOT, pgmpy_network
-from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
@@ -37,7 +36,7 @@ def generate(name: str, tname: str, directory: Path, derivatives: str = "health"
     model, cm = network(name)
     circuit = cm.circuit
     target = get_target(tname)
-    health = health_of(model)
+    health = model.health_outputs()
     tb = bounds.analyse(circuit, target, health, None, FLOOR if target.kind == "fixed" else None, derivatives)
     tables = build_tables(circuit, target, name, clamps_of(model), health, tb.floor_raw if target.kind == "fixed" else 0,
                           derivatives)

@@ -11,7 +11,6 @@ import pytest
 
 from oracles.c_harness import DECODE_HARNESS, compile_harness, run_rows, write_files
 from oracles.networks import ROOT
-from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
@@ -24,7 +23,7 @@ from iswhm_dsl.targets.base import get_target
 def rover_tables():
     model = load(ROOT / "specs" / "rover" / "rover.yaml")
     circuit = compile_model(model).circuit
-    return {name: build_tables(circuit, get_target(name), model.name, clamps_of(model), health_of(model))
+    return {name: build_tables(circuit, get_target(name), model.name, clamps_of(model), model.health_outputs())
             for name in ("q15@14", "q31@30", "float32", "bfp32")}
 
 

@@ -64,7 +64,6 @@ def run_world(task, ms=3000, faults=()):
 def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built):
     """The task is charged what the certified C costs on the ARM7: one reasoning cycle with no evidence,
     traced under qemu-arm (the oracle), within 1 % (EDGE_CYCLES must be re-measured when the C changes)."""
-    from iswhm_dsl.release.build import health_of
     from iswhm_dsl.codegen import arm_report, c_render
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
@@ -76,7 +75,7 @@ def test_cycle_cost_is_the_generated_cs_measured_worst_case(rover, target, built
     model, circuit = rover
     task = IswhmTask(model, circuit, target=target, floor_raw=0)
     assert task.eval.t.name == built
-    t = build_tables(circuit, get_target(built), "rover", clamps_of(model), health_of(model))
+    t = build_tables(circuit, get_target(built), "rover", clamps_of(model), model.health_outputs())
     files = c_render.render_all(t, {"model": "rover", "target": built})
     rep = arm_report.report(files, "rover", t.n_vars, {"none": [-1] * t.n_vars}, modes=("arm",))
     measured = rep["modes"]["arm"]["cycles"]["none"]["cycles"]

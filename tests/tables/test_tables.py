@@ -39,9 +39,8 @@ def rover():
 
 def make(rover, target="q31@30"):
     model, circuit = rover
-    from iswhm_dsl.release.build import health_of
 
-    return build_tables(circuit, get_target(target), model.name, clamps_of(model), health_of(model), 123)
+    return build_tables(circuit, get_target(target), model.name, clamps_of(model), model.health_outputs(), 123)
 
 
 def test_ctype_for_is_narrowest():
@@ -204,10 +203,9 @@ def _reaches(tables, served_nodes) -> list[bool]:
 @pytest.mark.parametrize("derivatives", ["health", "all"])
 def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, derivatives):
     model, circuit = rover
-    from iswhm_dsl.release.build import health_of
 
-    t = build_tables(circuit, get_target("q31@30"), model.name, clamps_of(model), health_of(model), 1, derivatives)
-    vars_ = health_of(model) if derivatives == "health" else range(t.n_vars)
+    t = build_tables(circuit, get_target("q31@30"), model.name, clamps_of(model), model.health_outputs(), 1, derivatives)
+    vars_ = model.health_outputs() if derivatives == "health" else range(t.n_vars)
     served = {t.slot_node[s] for v in vars_ for s in range(t.var_slot[v], t.var_slot[v + 1])}
     need = _reaches(t, served)
     assert sorted(t.down) == [i for i in range(t.n_nodes) if t.op[i] >= Op.ADD and need[i]]
@@ -215,7 +213,7 @@ def test_downward_schedule_is_exactly_the_nodes_above_a_served_indicator(rover, 
     for i in t.down:
         assert not any(i in t.child[t.ofs[p]:t.ofs[p + 1]] for p in t.down if p not in done and p != i)
         done.add(i)
-    bt = build_tables(circuit, get_target("bfp32"), model.name, clamps_of(model), health_of(model), 0, derivatives)
+    bt = build_tables(circuit, get_target("bfp32"), model.name, clamps_of(model), model.health_outputs(), 0, derivatives)
     assert list(bt.down) == [i for i in range(t.n_nodes - 1, -1, -1) if t.op[i] >= Op.ADD and need[i]]
     codes = [c for c, n in zip(t.dn_run_code, t.dn_run_n) for _ in range(n)]
     assert len(codes) == len(t.down) and all(a != b for a, b in zip(t.dn_run_code, t.dn_run_code[1:]))

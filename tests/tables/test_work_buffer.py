@@ -14,7 +14,6 @@ import pytest
 
 from oracles.c_harness import BATCH_HARNESS, compile_harness, run_rows, sample_evidence, write_files
 from oracles.networks import ROOT, pgmpy_network
-from iswhm_dsl.release.build import health_of
 from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
@@ -33,7 +32,7 @@ def network(name: str):
 
 def tables(name: str, target: str = "bfp32", derivatives: str = "health"):
     model, circuit = network(name)
-    return build_tables(circuit, get_target(target), name, clamps_of(model), health_of(model), 0, derivatives)
+    return build_tables(circuit, get_target(target), name, clamps_of(model), model.health_outputs(), 0, derivatives)
 
 
 def variables_below(t) -> list[set[int]]:

@@ -53,7 +53,6 @@ def plan_campaign(seed: int = 0, base=None, mix=None, noise=None, target: str = 
                   horizon_periods: float = 2.0) -> CampaignPlan:
     """The job for ``seed``: the base scenario's world (default specs/scenarios/nominal.yaml), the mix
     and noise range of :class:`DrawConfig` unless given, and the onset window the base world allows."""
-    from iswhm_dsl.model import Kind
     from iswhm_dsl.nxt_sim.osek import oil as oil_mod
     from iswhm_dsl.nxt_sim.rover.scenario import Scenario, load_model, load_scenario
 
@@ -70,7 +69,7 @@ def plan_campaign(seed: int = 0, base=None, mix=None, noise=None, target: str = 
                       noise=tuple(noise) if noise is not None else defaults.noise)
     draw.check()
     model = load_model(scenario.spec)
-    health = [v.name for v in model.of_kind(Kind.HEALTH)]
+    health = [model.names[i] for i in model.health_outputs()]
     return CampaignPlan(CampaignJob(scenario, draw, seed, target, float(horizon_periods)), health, period)
 
 

@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from iswhm_dsl.ac.circuit import Op
-from iswhm_dsl.model import Kind, Model
+from iswhm_dsl.model import Model
 from iswhm_dsl.codegen.preprocess import Preprocessor, plan_of
 
 ACC_COUNTS_PER_G = 200
@@ -83,7 +83,7 @@ class _Evaluator:
 
     def __post_init__(self):
         self._memo: dict[tuple, tuple] = {}
-        self.health = [self.model.index(v.name) for v in self.model.of_kind(Kind.HEALTH)]
+        self.health = self.model.health_outputs()
         try:
             from iswhm_dsl.tables.emulate import FixedPointRuntime, clamps_of
         except ImportError:  # the emulation ships with the package; kept working without it
@@ -219,7 +219,7 @@ def certified_floor_raw(model: Model, circuit, target: str) -> int:
     """The certificate's P(e) floor in raw units for q targets (0 for float32/bfp32: no floor)."""
     from iswhm_dsl.verify.analysis.bounds import analyse
 
-    health = [model.index(v.name) for v in model.of_kind(Kind.HEALTH)]
+    health = model.health_outputs()
     t = runtime_target(target, circuit, health)
     if t.kind != "fixed":
         return 0

@@ -9,7 +9,6 @@ from __future__ import annotations
 import io
 import json
 
-from iswhm_dsl.model import Kind
 
 NOTABLE = ("deadline", "error", "limit")
 
@@ -19,7 +18,7 @@ def _fmt(x: float, digits: int = 4) -> str:
 
 
 def health_names(run) -> list[str]:
-    return [v.name for v in run.task.model.of_kind(Kind.HEALTH)]
+    return [run.task.model.names[i] for i in run.task.model.health_outputs()]
 
 
 def _events_by_row(run, step_ms: int) -> dict[int, list[str]]:

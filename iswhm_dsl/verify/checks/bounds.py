@@ -94,7 +94,6 @@ class BoundsCheck(Check):
     # ---- run -----------------------------------------------------------------------------------
     def run(self, ctx: VerifyContext) -> list[Finding]:
         from iswhm_dsl.ac.circuit import Op
-        from iswhm_dsl.model import Kind
         from iswhm_dsl.tables.emulate import clamps_of
         from iswhm_dsl.targets.base import get_target
 
@@ -105,8 +104,7 @@ class BoundsCheck(Check):
         names = extra.get("bits") or ("q15", "q31", "float32", "bfp32")
         eps, floor = extra.get("target_error"), extra.get("floor")
         model = ctx.model
-        health = [i for i, v in enumerate(model.variables) if v.kind == Kind.HEALTH]
-        health = health or list(range(len(model.variables)))
+        health = model.health_outputs()
         clamps = clamps_of(model)
         facts: dict = {"targets": {}, "target_error": bounds.as_float(eps), "floor": bounds.as_float(floor)}
         ctx.facts[self.name] = facts
