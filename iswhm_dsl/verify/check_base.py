@@ -21,12 +21,12 @@ class Check:
     needs_circuit: bool = False        # skip when the circuit is unusable
 
     def enabled(self, options: VerifyOptions) -> bool:
-        """Whether the check runs with these options (plug-ins run only when asked for)."""
+        """Whether the check runs with these options (bounds and tables run only when asked for)."""
         return True
 
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
-        """Add the check's own command-line options (plug-in checks override)."""
+        """Add the check's own command-line options (checks with options override)."""
 
     @classmethod
     def options_from_args(cls, args: argparse.Namespace) -> dict:

@@ -11,7 +11,7 @@ from iswhm_dsl.verify.findings import Finding, Location
 
 @dataclass
 class VerifyOptions:
-    """Options every check can read. ``extra`` holds options of plug-in checks (e.g. ``bits``)."""
+    """Options every check can read. ``extra`` holds the options a check adds itself (e.g. ``bits``, ``tables``)."""
 
     circuit_path: str | None = None
     strict: bool = False
