@@ -15,7 +15,8 @@ from fractions import Fraction
 from pathlib import Path
 
 from iswhm_dsl.verify.findings import Finding, Location, Rule
-from iswhm_dsl.verify.pipeline import Check, VerifyContext, VerifyOptions
+from iswhm_dsl.verify.check_base import Check
+from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
 
 
 class TablesCheck(Check):
@@ -171,12 +172,11 @@ class TablesCheck(Check):
         except IswhmError as exc:
             return [self.finding("ISW708", f"{cpath.name} is not a usable circuit: {exc.diagnostics[0].message}",
                                  Location(file=str(cpath)))]
-        from iswhm_dsl.commands.tables import health_of
         from iswhm_dsl.tables.emulate import clamps_of
 
         out: list[Finding] = []
         try:
-            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), health_of(model),
+            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), model.health_outputs(),
                                     parsed.floor_raw, parsed.derivatives)
         except IswhmError as exc:
             expected = None
@@ -244,13 +244,12 @@ class TablesCheck(Check):
                 for f in found if f.severity == "error"]
 
     def _bounds(self, ctx: VerifyContext, rebuilt, parsed, cert: dict, tpath: Path) -> list[Finding]:
-        from iswhm_dsl.commands.tables import health_of
         from iswhm_dsl.verify.analysis import bounds
 
         b = cert.get("bounds", {})
         eps = Fraction(b["target_error"]) if b.get("target_error") else None
         floor = Fraction(b["floor"]) if b.get("floor") else None
-        tb = bounds.analyse(rebuilt, parsed.target, health_of(ctx.model), eps, floor, parsed.derivatives)
+        tb = bounds.analyse(rebuilt, parsed.target, ctx.model.health_outputs(), eps, floor, parsed.derivatives)
         got = tb.certificate(ctx.model.names)
         out = []
         differ = [name for name, entry in sorted(got["posteriors"].items())
@@ -337,5 +336,4 @@ def _row_span(path: Path, text: str, prefix: str, diff: str):
     return None
 
 
-# ---- hooks for `iswhm verify` while the pipeline's plug-in list names iswhm_dsl.verify.tables ----------
 __all__ = ["TablesCheck"]
