@@ -16,7 +16,7 @@ sys.path.insert(0, str(ROOT / "tests"))
 from oracles.networks import pgmpy_models_dir  # noqa: E402
 from iswhm_dsl import loader  # noqa: E402
 from iswhm_dsl.grammar import lark_spec, yaml_spec  # noqa: E402
-from iswhm_dsl.grammar.elaborate import elaborate  # noqa: E402
+from iswhm_dsl.grammar.elaborate.passes import elaborate  # noqa: E402
 
 DEFAULT = ["asia", "alarm", "hepar2", "win95pts", "water", "munin1"]
 

@@ -6,7 +6,7 @@ transformer with one method per rule turns lark's parse tree into :class:`DMap` 
 numbers stay exact. Lark's exceptions become :class:`SpecError` E110 at one boundary
 (:func:`parse_doc`); errors raised inside the transformer are unwrapped from ``VisitError``.
 Elaboration (modules, templates, rules, imports) is shared with YAML: :func:`parse` hands the tree
-to :func:`iswhm_dsl.grammar.elaborate.elaborate`.
+to :func:`iswhm_dsl.grammar.elaborate.passes.elaborate`.
 """
 from __future__ import annotations
 
@@ -579,7 +579,7 @@ def parse_doc(text: str, path: str) -> DMap:
 
 def parse(text: str, path: str):
     """.iswhm text -> flat :class:`~iswhm_dsl.model.Model` (modules, templates and rules expanded)."""
-    from iswhm_dsl.grammar.elaborate import elaborate
+    from iswhm_dsl.grammar.elaborate.passes import elaborate
 
     return elaborate(parse_doc(text, path), path)
 

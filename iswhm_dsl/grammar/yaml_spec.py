@@ -291,7 +291,7 @@ def parse_doc(text: str, path: str) -> DMap:
 
 def parse(text: str, path: str):
     """YAML text -> validated flat :class:`~iswhm_dsl.model.Model`."""
-    from iswhm_dsl.grammar.elaborate import elaborate
+    from iswhm_dsl.grammar.elaborate.passes import elaborate
 
     return elaborate(parse_doc(text, path), path)
 

@@ -13,7 +13,7 @@ import pytest
 
 import iswhm_dsl
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.grammar import elaborate as elab
+from iswhm_dsl.grammar.elaborate import passes as elab
 from iswhm_dsl.grammar import yaml_spec
 
 BAD_DIR = Path(__file__).resolve().parents[1] / "fixtures" / "bad_inputs"
