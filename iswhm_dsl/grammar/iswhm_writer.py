@@ -7,8 +7,8 @@ plain words are quoted, numbers are written by :func:`iswhm_dsl.numbers.format_f
 from __future__ import annotations
 
 import re
-from functools import lru_cache
 
+from iswhm_dsl.grammar.iswhm_grammar import keywords
 from iswhm_dsl.grammar.writer_common import is_prior, keyed_configs, rule_comment
 from iswhm_dsl.model import Model, Variable
 from iswhm_dsl.numbers import format_fraction
@@ -19,15 +19,6 @@ _SIMPLE = {"\\": "\\\\", '"': '\\"', "\n": "\\n", "\t": "\\t", "\r": "\\r"}
 MAX_KEY_PAD = 32
 # Bare words the document tree reads as null (iswhm_dsl.grammar.document.DScalar.is_null).
 _NULL_WORDS = frozenset({"null", "Null", "NULL"})
-
-
-@lru_cache(maxsize=1)
-def keywords() -> frozenset[str]:
-    """Every keyword of the grammar; names equal to one are quoted to stay unambiguous."""
-    from iswhm_dsl.grammar.lark_spec import parser
-
-    return frozenset(t.pattern.value for t in parser().terminals
-                     if t.pattern.type == "str" and t.pattern.value.isalpha())
 
 
 def quote(text: str) -> str:

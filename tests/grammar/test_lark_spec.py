@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from iswhm_dsl.errors import IswhmError, SpecError
-from iswhm_dsl.grammar import lark_spec, yaml_spec
+from iswhm_dsl.grammar import iswhm_grammar, lark_spec, yaml_spec
 from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -464,7 +464,7 @@ def test_grammar_has_no_lalr_conflicts():
     logger.addHandler(handler)
     logger.setLevel(logging.DEBUG)
     try:
-        Lark(lark_spec.GRAMMAR_PATH.read_text(encoding="utf-8"), parser="lalr", debug=True)
+        Lark(iswhm_grammar.GRAMMAR_PATH.read_text(encoding="utf-8"), parser="lalr", debug=True)
     finally:
         logger.removeHandler(handler)
         logger.setLevel(old_level)
