@@ -1,6 +1,6 @@
 """Model -> .iswhm text: every variable explicit (keyed rows when possible), numbers exact.
 
-``lark_spec.parse(write(m), path) == m`` for every valid flat model: names and states that are not
+``loader.parse(write(m), 'm.iswhm') == m`` for every valid flat model: names and states that are not
 plain words are quoted, numbers are written by :func:`iswhm_dsl.numbers.format_fraction`, and
 ``kind``/``instance``/``clamp``/``deterministic``/``description`` are kept.
 """

@@ -4,7 +4,7 @@ The grammar lives in ``iswhm.lark`` (LALR(1), contextual lexer: :mod:`.iswhm_gra
 transformer of :mod:`.iswhm_tree` builds the document nodes. Lark's exceptions become
 :class:`SpecError` E110 at one boundary (:func:`parse_doc`, messages by :mod:`.iswhm_syntax_errors`);
 errors raised inside the transformer are unwrapped from ``VisitError``.
-Elaboration (modules, templates, rules, imports) is shared with YAML: :func:`parse` hands the tree
+Elaboration (modules, templates, rules, imports) is shared with YAML: the loader hands the tree
 to :func:`iswhm_dsl.grammar.elaborate.passes.elaborate`.
 """
 from __future__ import annotations
@@ -37,13 +37,6 @@ def parse_doc(text: str, path: str) -> DMap:
         raise
 
 
-def parse(text: str, path: str):
-    """.iswhm text -> flat :class:`~iswhm_dsl.model.Model` (modules, templates and rules expanded)."""
-    from iswhm_dsl.grammar.elaborate.passes import elaborate
-
-    return elaborate(parse_doc(text, path), path)
-
-
 def write(model) -> str:
-    """Model -> .iswhm text such that ``parse(write(m)) == m``."""
+    """Model -> .iswhm text that reads back as the same model."""
     return iswhm_writer.write(model)

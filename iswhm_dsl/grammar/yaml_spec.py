@@ -289,13 +289,6 @@ def parse_doc(text: str, path: str) -> DMap:
     return doc
 
 
-def parse(text: str, path: str):
-    """YAML text -> validated flat :class:`~iswhm_dsl.model.Model`."""
-    from iswhm_dsl.grammar.elaborate.passes import elaborate
-
-    return elaborate(parse_doc(text, path), path)
-
-
 def write(model) -> str:
     """Model -> YAML text (delegates to :mod:`iswhm_dsl.grammar.yaml_writer`)."""
     from iswhm_dsl.grammar.yaml_writer import write as _write

@@ -10,7 +10,7 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from iswhm_dsl.grammar import yaml_spec
+from iswhm_dsl import loader
 from iswhm_dsl.codegen.preprocess import Preprocessor, plan_of
 from iswhm_dsl.codegen.preprocess_c import render
 
@@ -114,7 +114,7 @@ def python_run(model, stream):
 @pytest.mark.parametrize("seed", range(6))
 def test_python_preprocessing_matches_the_oracle(seed):
     rng = np.random.default_rng(seed)
-    model = yaml_spec.parse(random_spec(rng), "pp.yaml")
+    model = loader.parse(random_spec(rng), "pp.yaml")
     stream = random_stream(rng, 4, 400)
     assert python_run(model, stream) == oracle_run(model, stream)
 
@@ -122,7 +122,7 @@ def test_python_preprocessing_matches_the_oracle(seed):
 def test_hysteresis_holds_the_state_inside_the_band():
     text = "model: h\nvariables:\n  S:\n    kind: SENSOR\n    states: [lo, mid, hi]\n" \
            "    evidence: {signal: x, thresholds: [0, 100], hysteresis: 10}\n    prior: [0.3, 0.3, 0.4]\n"
-    pre = Preprocessor(plan_of(yaml_spec.parse(text, "h.yaml")))
+    pre = Preprocessor(plan_of(loader.parse(text, "h.yaml")))
     seen = []
     for x in (-50, 5, 9, 10, 50, -5, -10, -11, 105, 111, 95, 90, 89, -200, 300):
         pre.push("x", x)
@@ -134,7 +134,7 @@ def test_hysteresis_holds_the_state_inside_the_band():
 def test_a_variable_without_samples_is_unobserved_and_avg_rounds_half_up():
     text = "model: a\nvariables:\n  A:\n    kind: SENSOR\n    states: [lo, hi]\n" \
            "    evidence: {signal: x, window: {avg: 2}, thresholds: [0]}\n    prior: [0.5, 0.5]\n"
-    pre = Preprocessor(plan_of(yaml_spec.parse(text, "a.yaml")))
+    pre = Preprocessor(plan_of(loader.parse(text, "a.yaml")))
     assert pre.evidence() == [-1]
     for a, b, mean in ((-1, 0, 0), (-2, -1, -1), (-3, 0, -1), (3, 0, 2)):
         pre.push("x", a)
@@ -189,7 +189,7 @@ def build(gcc, tmp_path, model):
 @pytest.mark.parametrize("seed", range(4))
 def test_generated_c_is_bit_exact_with_python(gcc, tmp_path, seed):
     rng = np.random.default_rng(100 + seed)
-    model = yaml_spec.parse(random_spec(rng, n_vars=16), "pp.yaml")
+    model = loader.parse(random_spec(rng, n_vars=16), "pp.yaml")
     exe = build(gcc, tmp_path, model)
     stream = random_stream(rng, 4, 3000, wide=seed % 2 == 1)
     text = "\n".join("e" if s[0] == "e" else f"p {s[1]} {s[2]}" for s in stream) + "\n"

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 import iswhm_dsl
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.grammar.elaborate import passes as elab
 from iswhm_dsl.grammar import yaml_spec
@@ -224,7 +225,7 @@ def test_enough_distinct_cases():
 def test_cycle_message_names_the_cycle(tmp_path):
     text = dict((c[0], c[1]) for c in CASES)["cycle"]
     with pytest.raises(IswhmError) as info:
-        yaml_spec.parse(text, "c.yaml")
+        loader.parse(text, "c.yaml")
     assert "A -> B -> A" in str(info.value) or "B -> A -> B" in str(info.value)
     assert info.value.span.line in (where(text, "A:")[0], where(text, "B:")[0])
 
@@ -345,7 +346,7 @@ def test_explosive_expansion_is_refused_before_it_is_done():
     text = ("modules:\n  leaf:\n    variables:\n      h: {states: [a, b], prior: [0.5, 0.5]}\n"
             "  mid:\n    instances:\n      l: {module: leaf, count: 4096}\n"
             "instances:\n  top: {module: mid, count: 4096}\n")
-    job = elab.Elaborator("x.yaml")
+    job = elab.Elaborator("x.yaml", loader.read_doc)
     with pytest.raises(IswhmError) as info:
         job.run(yaml_spec.parse_doc(text, "x.yaml"))
     assert info.value.code == "E163" and info.value.span.line == 9
@@ -356,6 +357,6 @@ def test_self_recursive_module_with_many_instances_is_reported_quickly():
     text = ("modules:\n  a:\n    instances:\n" + "".join(f"      x{i}: {{module: a}}\n" for i in range(6)) +
             "instances:\n  top: {module: a}\n")
     with pytest.raises(IswhmError) as info:
-        yaml_spec.parse(text, "r.yaml")
+        loader.parse(text, "r.yaml")
     assert info.value.code == "E158" and "a -> a" in str(info.value)
     assert info.value.span.line == 4

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 import iswhm_dsl
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.grammar import yaml_spec
 from iswhm_dsl.model import Kind, Model, Variable
@@ -18,7 +19,7 @@ EXAMPLES = ROOT / "specs" / "examples"
 
 
 def load(text: str, path: str = "t.yaml") -> Model:
-    return yaml_spec.parse(textwrap.dedent(text), path)
+    return loader.parse(textwrap.dedent(text), path)
 
 
 def rows(*rs) -> tuple:
@@ -124,11 +125,11 @@ def test_brute_force_specificity_oracle():
             n = len(chosen) + 1
             expect.append((F(i + 1, n), F(len(chosen) - i, n)))
         if ok:
-            assert yaml_spec.parse(text, "k.yaml")["X"].cpt == tuple(expect)
+            assert loader.parse(text, "k.yaml")["X"].cpt == tuple(expect)
             checked += 1
         else:
             with pytest.raises(IswhmError) as info:
-                yaml_spec.parse(text, "k.yaml")
+                loader.parse(text, "k.yaml")
             assert info.value.code == "E159"
     assert checked >= 10
 
@@ -353,7 +354,7 @@ def test_parse_then_write_round_trips_the_examples():
     pytest.importorskip("iswhm_dsl.grammar.yaml_writer")
     for name in ("filesystem.yaml", "modules_demo.yaml"):
         m = iswhm_dsl.load(EXAMPLES / name)
-        assert yaml_spec.parse(yaml_spec.write(m), "rt.yaml") == m
+        assert loader.parse(yaml_spec.write(m), "rt.yaml") == m
 
 
 def test_empty_sections_are_empty():
@@ -423,7 +424,7 @@ def test_random_sensor_templates_match_the_definition():
             lines.append("      health: H")
             if faulty:
                 lines.append("      faulty: {" + ", ".join(f"{h}: {b}" for h, b in faulty.items()) + "}")
-        m = yaml_spec.parse("\n".join(lines) + "\n", "s.yaml")
+        m = loader.parse("\n".join(lines) + "\n", "s.yaml")
         n = len(s_states)
         expect = []
         for u in u_states:

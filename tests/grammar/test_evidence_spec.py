@@ -3,8 +3,9 @@ from __future__ import annotations
 
 import pytest
 
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.grammar import iswhm_writer, lark_spec, yaml_spec, yaml_writer
+from iswhm_dsl.grammar import iswhm_writer, yaml_writer
 from iswhm_dsl.grammar.evidence import Evidence
 from iswhm_dsl.loader import load
 
@@ -71,16 +72,16 @@ def evidence_of(model) -> dict:
 
 
 def test_yaml_and_iswhm_give_the_same_model_and_mapping():
-    a = yaml_spec.parse(YAML, "ev.yaml")
-    b = lark_spec.parse(ISWHM, "ev.iswhm")
+    a = loader.parse(YAML, "ev.yaml")
+    b = loader.parse(ISWHM, "ev.iswhm")
     assert a == b
     assert evidence_of(a) == evidence_of(b) == {"H": None, **EXPECTED}
 
 
-@pytest.mark.parametrize("writer, front", [(yaml_writer, yaml_spec), (iswhm_writer, lark_spec)])
-def test_writers_keep_the_mapping(writer, front):
-    model = yaml_spec.parse(YAML, "ev.yaml")
-    back = front.parse(writer.write(model), "back")
+@pytest.mark.parametrize("writer, ext", [(yaml_writer, ".yaml"), (iswhm_writer, ".iswhm")])
+def test_writers_keep_the_mapping(writer, ext):
+    model = loader.parse(YAML, "ev.yaml")
+    back = loader.parse(writer.write(model), "back", ext)
     assert back == model and evidence_of(back) == evidence_of(model)
 
 
@@ -91,8 +92,8 @@ def test_module_params_reach_the_evidence_and_the_rover_round_trips():
     assert [rover[f"acc[{i}].sensor"].attrs["evidence"].signal for i in range(3)] == ["acc.0", "acc.1", "acc.2"]
     mapped = {v.name for v in rover.variables if v.attrs.get("evidence")}
     assert mapped == {v.name for v in rover.variables if v.kind and v.kind.value in ("SENSOR", "CMD")}
-    for writer, front in ((yaml_writer, yaml_spec), (iswhm_writer, lark_spec)):
-        back = front.parse(writer.write(rover), "specs/rover/back")
+    for writer, ext in ((yaml_writer, ".yaml"), (iswhm_writer, ".iswhm")):
+        back = loader.parse(writer.write(rover), "specs/rover/back", ext)
         assert back == rover and evidence_of(back) == evidence_of(rover)
 
 
@@ -100,7 +101,7 @@ def _bad(body: str, syntax: str = "yaml"):
     head = "model: bad\nvariables:\n  S:\n    kind: SENSOR\n    states: [lo, hi]\n    prior: [0.5, 0.5]\n"
     text = head + body
     with pytest.raises(IswhmError) as exc:
-        yaml_spec.parse(text, "bad.yaml")
+        loader.parse(text, "bad.yaml")
     return exc.value
 
 
@@ -131,18 +132,18 @@ def test_evidence_on_a_health_node_is_refused():
     text = "model: bad\nvariables:\n  H:\n    kind: HEALTH\n    states: [ok, bad]\n    prior: [0.5, 0.5]\n" \
            "    evidence: {signal: s, thresholds: [1]}\n"
     with pytest.raises(IswhmError) as exc:
-        yaml_spec.parse(text, "bad.yaml")
+        loader.parse(text, "bad.yaml")
     assert exc.value.code == "E630" and exc.value.span.line == 7
 
 
 def test_iswhm_errors_are_located_too():
     text = "model bad\nvariable S : SENSOR { lo, hi }\n    evidence s avg 2 thresholds [3, 1]\n    prior 0.5 0.5\n"
     with pytest.raises(IswhmError) as exc:
-        lark_spec.parse(text, "bad.iswhm")
+        loader.parse(text, "bad.iswhm")
     assert exc.value.code == "E634" and exc.value.span.line == 3
     text = "model bad\nvariable S : SENSOR { lo, hi }\n    evidence s median 2 thresholds [1]\n    prior 0.5 0.5\n"
     with pytest.raises(IswhmError) as exc:
-        lark_spec.parse(text, "bad.iswhm")
+        loader.parse(text, "bad.iswhm")
     assert exc.value.code == "E110" and exc.value.span.line == 3
 
 
@@ -153,7 +154,7 @@ def test_the_documented_examples_parse_as_stated():
     root = Path(__file__).resolve().parents[2]
     spec_doc = (root / "docs" / "spec-format.md").read_text()
     block = next(b for b in re.findall(r"```yaml\n(.*?)```", spec_doc, flags=re.S) if "sonar_cm" in b)
-    ev = yaml_spec.parse("model: d\n" + block, "d.yaml")["Sensor_obstacle"].attrs["evidence"]
+    ev = loader.parse("model: d\n" + block, "d.yaml")["Sensor_obstacle"].attrs["evidence"]
     assert ev == Evidence("sonar_cm", "min", 10, (50, 255), 3, ("near", "far", "invalid"))
     rover = load("specs/rover/rover.yaml")
     assert rover["L_motor.motorspd"].attrs["evidence"] == Evidence(

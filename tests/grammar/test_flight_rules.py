@@ -10,9 +10,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.grammar import conditions as C
-from iswhm_dsl.grammar import yaml_spec
 from iswhm_dsl.model import Kind
 
 VARS = {"A": ["on", "off"], "b.c[1]": ["x", "y", "z"], "D": ["0", "1"]}
@@ -121,7 +121,7 @@ def _joint(model, clamp: bool):
 
 
 def test_rule_node_matches_the_contract():
-    m = yaml_spec.parse(textwrap.dedent(RULED), "r.yaml")
+    m = loader.parse(textwrap.dedent(RULED), "r.yaml")
     r = m["rule.touch_means_near"]
     assert r.kind is Kind.BEHAVIOR and r.states == ("holds", "violated") and r.clamp == "holds"
     assert r.parents == ("Touch", "Motor", "Sonar") and not r.deterministic
@@ -138,7 +138,7 @@ def test_rule_node_matches_the_contract():
 
 
 def test_clamping_holds_scales_the_joint_by_the_rule():
-    m = yaml_spec.parse(textwrap.dedent(RULED), "r.yaml")
+    m = loader.parse(textwrap.dedent(RULED), "r.yaml")
     plain = [v for v in m if v.kind is not Kind.BEHAVIOR]
     from iswhm_dsl.model import Model
 
@@ -157,7 +157,7 @@ def test_clamping_holds_scales_the_joint_by_the_rule():
 
 
 def test_rules_inside_modules_are_namespaced_and_resolve_ports():
-    m = yaml_spec.parse(textwrap.dedent("""
+    m = loader.parse(textwrap.dedent("""
         modules:
           wheel:
             ports: [cmd]
@@ -182,11 +182,11 @@ def test_rules_inside_modules_are_namespaced_and_resolve_ports():
 
 def test_weight_boundaries():
     base = "variables:\n  A: {states: [a, b], prior: [0.5, 0.5]}\nrules:\n  r: {then: A == a, weight: W}\n"
-    assert yaml_spec.parse(base.replace("W", "1"), "w.yaml")["rule.r"].deterministic
-    assert yaml_spec.parse(base.replace("W", "1e-9"), "w.yaml")["rule.r"].cpt[1] == (1 - F(1, 10**9), F(1, 10**9))
+    assert loader.parse(base.replace("W", "1"), "w.yaml")["rule.r"].deterministic
+    assert loader.parse(base.replace("W", "1e-9"), "w.yaml")["rule.r"].cpt[1] == (1 - F(1, 10**9), F(1, 10**9))
     for bad in ("0", "1.5", "-1", "1.0000001"):
         with pytest.raises(IswhmError) as info:
-            yaml_spec.parse(base.replace("W", bad), "w.yaml")
+            loader.parse(base.replace("W", bad), "w.yaml")
         assert info.value.code == "E172" and info.value.span.line == 4
 
 
@@ -209,7 +209,7 @@ def test_random_rules_tabulate_like_python(then_pair, if_pair, weight):
     if if_pair is not None:
         if_text, if_py = on_model(if_pair)
         rule += "    if: " + _quote(if_text) + "\n"
-    m = yaml_spec.parse(_MODEL_TEXT + rule, "p.yaml")
+    m = loader.parse(_MODEL_TEXT + rule, "p.yaml")
     r = m["rule.r"]
     mentioned = ([] if if_pair is None else C.variables(C.parse_condition(if_text))) + \
         C.variables(C.parse_condition(then_text))

@@ -137,10 +137,10 @@ def _yaml():
 
 def _yaml_bif_net_yaml(model: Model) -> tuple[Model, Model]:
     yaml_spec = _yaml()
-    start = yaml_spec.parse(yaml_spec.write(model), "start.yaml").check()
+    start = loader.parse(yaml_spec.write(model), "start.yaml").check()
     via_bif = bif.parse(bif.write(start), "x.bif").check()
     via_net = net.parse(net.write(via_bif), "x.net").check()
-    return start, yaml_spec.parse(yaml_spec.write(via_net), "end.yaml").check()
+    return start, loader.parse(yaml_spec.write(via_net), "end.yaml").check()
 
 
 @pytest.mark.parametrize("name", ["asia", "alarm", "child"])

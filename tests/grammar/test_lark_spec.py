@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError, SpecError
 from iswhm_dsl.grammar import iswhm_grammar, lark_spec, yaml_spec
 from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq
@@ -307,8 +308,8 @@ MODEL_PAIRS = ["prior_and_keyed_cpt", "wildcards_default_and_annotations", "plai
 @pytest.mark.parametrize("name", MODEL_PAIRS)
 def test_iswhm_model_equals_yaml_model(name):
     iswhm_text, yaml_text = PAIRS[name]
-    ours = lark_spec.parse(textwrap.dedent(iswhm_text), "t.iswhm")
-    theirs = yaml_spec.parse(textwrap.dedent(yaml_text), "t.yaml")
+    ours = loader.parse(textwrap.dedent(iswhm_text), "t.iswhm")
+    theirs = loader.parse(textwrap.dedent(yaml_text), "t.yaml")
     assert ours == theirs
     assert len(ours) > 0
     assert [v.description for v in ours] == [v.description for v in theirs]
@@ -320,7 +321,7 @@ def test_whole_value_parameters_expand():
         variable U { x, y } prior [0.5, 0.5]
         instance i = m(s = [x, y], t = {reads: u, noise: 0.1}) ports (u = U)
         """)
-    m = lark_spec.parse(text, "w.iswhm")
+    m = loader.parse(text, "w.iswhm")
     assert m["i.a"].states == ("x", "y") and not m["i.a"].deterministic
     assert m["i.b"].parents == ("U",) and m["i.b"].cpt[0] == (Fraction(9, 10), Fraction(1, 10))
     assert not m["i.c"].deterministic
@@ -329,7 +330,7 @@ def test_whole_value_parameters_expand():
 
 
 def test_modules_expand_as_the_contract_says():
-    m = lark_spec.parse(textwrap.dedent(PAIRS["modules_instances_rules"][0]), "t.iswhm")
+    m = loader.parse(textwrap.dedent(PAIRS["modules_instances_rules"][0]), "t.iswhm")
     names = m.names
     assert "drive[0].left.health" in names and "drive[1].right.rotation" in names
     assert m["drive[1].right.health"].instance == "drive[1].right"
@@ -346,8 +347,8 @@ def test_shipped_filesystem_iswhm_equals_yaml():
     ours = lark_spec.parse_doc(iswhm_path.read_text(), str(iswhm_path))
     theirs = yaml_spec.parse_doc(yaml_path.read_text(), str(yaml_path))
     assert plain(ours) == plain(theirs)
-    m1 = lark_spec.parse(iswhm_path.read_text(), str(iswhm_path))
-    m2 = yaml_spec.parse(yaml_path.read_text(), str(yaml_path))
+    m1 = loader.parse(iswhm_path.read_text(), str(iswhm_path))
+    m2 = loader.parse(yaml_path.read_text(), str(yaml_path))
     assert m1 == m2 and m1.name == m2.name == "filesystem"
     assert [v.description for v in m1] == [v.description for v in m2]
     assert m1["SF"].states == ("he", "le", "e") and m1["SE"].parents == ("FS",)
@@ -393,12 +394,11 @@ def test_imports_work_across_syntaxes(tmp_path):
     (tmp_path / "libs" / "probe.iswhm").write_text(LIB_ISWHM)
     models = {}
     for main_ext, main in ((".iswhm", MAIN_ISWHM), (".yaml", MAIN_YAML)):
-        front = lark_spec if main_ext == ".iswhm" else yaml_spec
         for lib_ext in (".yaml", ".iswhm"):
             path = tmp_path / f"main_{lib_ext[1:]}{main_ext}"
             text = main.replace("{lib}", f"libs/probe{lib_ext}")
             path.write_text(text)
-            models[(main_ext, lib_ext)] = front.parse(text, str(path))
+            models[(main_ext, lib_ext)] = loader.parse(text, str(path))
     first = models[(".yaml", ".yaml")]
     assert len(first) == 5 and first["p[1].reading"].parents == ("U", "p[1].health")
     for key, m in models.items():
@@ -429,8 +429,6 @@ def _scalars(node: DNode):
 
 
 def test_every_scalar_span_starts_at_its_token():
-    from iswhm_dsl import loader
-
     for source in (SPECS / "rover" / "rover.yaml", SPECS / "examples" / "modules_demo.yaml"):
         text = lark_spec.write(loader.load(source))
         lines = text.split("\n")
@@ -447,7 +445,7 @@ def test_every_scalar_span_starts_at_its_token():
 def test_cpt_key_span_is_reported_by_the_elaborator():
     text = "variable A { on, off } prior [0.5, 0.5]\nvariable B { x } given A {\n  on : 1\n  of : 1\n}\n"
     with pytest.raises(SpecError) as info:
-        lark_spec.parse(text, "k.iswhm")
+        loader.parse(text, "k.iswhm")
     assert info.value.code == "E159"
     assert (info.value.span.line, info.value.span.col) == (4, 3)
 
@@ -507,16 +505,16 @@ def test_conditions_become_condition_text():
 def test_condition_errors_point_into_the_iswhm_source():
     text = "variable A { on, off } prior [0.5, 0.5]\nrule r weight 0.5 : if A ==  on then   Qq == x\n"
     with pytest.raises(SpecError) as info:
-        lark_spec.parse(text, "c.iswhm")
+        loader.parse(text, "c.iswhm")
     assert info.value.code == "E171" and (info.value.span.line, info.value.span.col) == (2, 40)
     multi = "variable A { on, off } prior [0.5, 0.5]\nrule r : A == on or  # why\n  A == of\n"
     with pytest.raises(SpecError) as info:
-        lark_spec.parse(multi, "c.iswhm")
+        loader.parse(multi, "c.iswhm")
     assert info.value.code == "E171" and info.value.span.line == 2
 
 
 def test_rule_semantics_from_bare_conditions():
-    m = lark_spec.parse(textwrap.dedent("""
+    m = loader.parse(textwrap.dedent("""
         variable A { "x/y", z } prior [0.5, 0.5]
         variable B { on, off } prior [0.5, 0.5]
         rule r weight 0.75 : if not (A == "x/y") then B == on
@@ -610,7 +608,7 @@ def test_duplicates_are_e105_with_the_first_place():
 def test_empty_text_is_an_empty_document_and_elaboration_reports_it():
     assert lark_spec.parse_doc("  # nothing\n", "e.iswhm").items == {}
     with pytest.raises(SpecError) as info:
-        lark_spec.parse("", "e.iswhm")
+        loader.parse("", "e.iswhm")
     assert info.value.code == "E104"
 
 
@@ -649,7 +647,7 @@ def test_byte_mutation_fuzz_only_raises_iswhm_errors(tmp_path):
     for i in range(1500):
         text = _mutate(seeds[i % len(seeds)], rng).decode("utf-8", errors="replace")
         try:
-            lark_spec.parse(text, path)
+            loader.parse(text, path)
             outcomes["model"] += 1
         except IswhmError as exc:
             assert exc.code.startswith("E") and exc.diagnostics
@@ -671,7 +669,7 @@ def test_token_soup_fuzz_only_raises_iswhm_errors(tmp_path):
     for _ in range(1500):
         text = " ".join(rng.choice(_SOUP) for _ in range(rng.randint(1, 30))).replace("\\n", "\n")
         try:
-            lark_spec.parse(text, path)
+            loader.parse(text, path)
         except IswhmError as exc:
             codes.add(exc.code)
     assert "E110" in codes  # the point: nothing but IswhmError ever escapes
@@ -732,7 +730,7 @@ def test_documented_modules_example_equals_the_yaml_spec():
     assert unquoted(lark_spec.parse_doc(library, "lib.iswhm")) == \
         unquoted(yaml_spec.parse_doc(lib_yaml.read_text(encoding="utf-8"), str(lib_yaml)))
     demo_yaml = SPECS / "examples" / "modules_demo.yaml"
-    ours = lark_spec.parse(main, str(SPECS / "examples" / "modules_demo.iswhm"))
-    theirs = yaml_spec.parse(demo_yaml.read_text(encoding="utf-8"), str(demo_yaml))
+    ours = loader.parse(main, str(SPECS / "examples" / "modules_demo.iswhm"))
+    theirs = loader.parse(demo_yaml.read_text(encoding="utf-8"), str(demo_yaml))
     assert ours == theirs and len(ours) == 17
     assert [v.description for v in ours] == [v.description for v in theirs]

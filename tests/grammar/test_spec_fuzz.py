@@ -17,8 +17,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import iswhm_dsl
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.grammar import yaml_spec
 from iswhm_dsl.model import Kind, Model, Variable
 from iswhm_dsl.numbers import format_fraction
 
@@ -97,7 +97,7 @@ def networks(draw):
 @given(networks())
 def test_random_networks_load_to_the_expected_model(case):
     text, expected = case
-    model = yaml_spec.parse(text, "fuzz.yaml")
+    model = loader.parse(text, "fuzz.yaml")
     assert model == expected
     assert model.name == "fuzz"
 
@@ -161,7 +161,7 @@ def test_a_network_wrapped_in_a_module_expands_to_prefixed_copies(case, count, n
     else:
         spec += f"instances:\n  box: {{module: net, count: {count}}}\n"
         paths = [f"box[{i}]" for i in range(count)]
-    model = yaml_spec.parse(spec, "wrapped.yaml")
+    model = loader.parse(spec, "wrapped.yaml")
     expected = []
     for path in paths:
         for v in flat:

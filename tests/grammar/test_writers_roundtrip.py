@@ -42,7 +42,7 @@ def model_specs() -> list[Path]:
 def assert_round_trip(model: Model, ext: str) -> str:
     front = WRITERS[ext]
     text = front.write(model)
-    back = front.parse(text, "roundtrip" + ext)
+    back = loader.parse(text, "roundtrip" + ext)
     assert back == model
     assert back.name == model.name
     assert [v.description for v in back] == [v.description for v in model]

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import pytest
 
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.grammar import yaml_spec
 from iswhm_dsl.grammar.document import DMap, DScalar, DSeq
@@ -99,11 +100,11 @@ def test_empty_document_is_an_empty_mapping_and_an_empty_spec_is_an_error():
     doc = yaml_spec.parse_doc("", "e.yaml")
     assert isinstance(doc, DMap) and doc.items == {}
     with pytest.raises(IswhmError) as info:
-        yaml_spec.parse("# only a comment\n", "e.yaml")
+        loader.parse("# only a comment\n", "e.yaml")
     assert info.value.code == "E104"
 
 
 def test_write_delegates_to_the_yaml_writer():
     writer = pytest.importorskip("iswhm_dsl.grammar.yaml_writer")
-    m = yaml_spec.parse("variables:\n  A: {states: [a, b], prior: [0.25, 0.75]}\n", "w.yaml")
+    m = loader.parse("variables:\n  A: {states: [a, b], prior: [0.25, 0.75]}\n", "w.yaml")
     assert yaml_spec.write(m) == writer.write(m)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from iswhm_dsl import loader
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.grammar import yaml_spec
 
 ROOT = Path(__file__).resolve().parents[2]
 DOC = ROOT / "docs" / "spec-format.md"
@@ -25,7 +25,7 @@ def test_first_example_is_the_real_figure_1_file():
 
 def test_keyed_cpt_example_gives_the_documented_rows():
     block = next(b for b in _blocks() if '"stop, *, heavy"' in b)
-    m = yaml_spec.parse(block, "doc.yaml")
+    m = loader.parse(block, "doc.yaml")
     table = {("fwd", "ok", "light"): "0.99", ("fwd", "ok", "heavy"): "0.90", ("fwd", "broken", "light"): "0.01",
              ("fwd", "broken", "heavy"): "0.01", ("stop", "ok", "light"): "0.02", ("stop", "ok", "heavy"): "0.05",
              ("stop", "broken", "light"): "0.01", ("stop", "broken", "heavy"): "0.05"}
@@ -33,16 +33,16 @@ def test_keyed_cpt_example_gives_the_documented_rows():
     assert m["Moving"].cpt == tuple((F(table[c]), 1 - F(table[c])) for c in configs)
     # the overlap the text describes
     with pytest.raises(IswhmError) as info:
-        yaml_spec.parse(block.replace('      default:', '      "fwd, *, heavy": [0.5, 0.5]\n      default:'), "d.yaml")
+        loader.parse(block.replace('      default:', '      "fwd, *, heavy": [0.5, 0.5]\n      default:'), "d.yaml")
     assert info.value.code == "E159" and "(fwd, ok, heavy)" in str(info.value)
     settled = block.replace('      default:', '      "fwd, *, heavy": [0.5, 0.5]\n'
                             '      "fwd, ok, heavy": [0.8, 0.2]\n      default:')
-    assert yaml_spec.parse(settled, "d.yaml")["Moving"].cpt[1] == (F(4, 5), F(1, 5))
+    assert loader.parse(settled, "d.yaml")["Moving"].cpt[1] == (F(4, 5), F(1, 5))
 
 
 def test_worked_flight_rule_example_numbers():
     block = next(b for b in _blocks() if "touch_means_near" in b and "Touch:" in b)
-    m = yaml_spec.parse(block, "doc.yaml")
+    m = loader.parse(block, "doc.yaml")
     rule = m["rule.touch_means_near"]
     assert rule.cpt == ((1, 0), (F(1, 10), F(9, 10)), (1, 0), (1, 0))
     joint = {}

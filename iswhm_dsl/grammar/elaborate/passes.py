@@ -16,6 +16,7 @@ Module expansion and imports are bounded by depth limits (and refuse cycles), ne
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from fractions import Fraction
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError, warning
@@ -29,12 +30,16 @@ from iswhm_dsl.grammar.elaborate.scope import FileScope, Pending, PendingRule, P
 from iswhm_dsl.grammar.elaborate.values import as_section, declared_telemetry_bits, did_you_mean, expect_number, name_text
 from iswhm_dsl.model import Model, normalise_rows
 
+# path of an imported spec file, span of its import -> its document tree
+ReadDoc = Callable[[str, Span | None], DMap]
+
 
 class Elaborator:
     """Holds the state of one elaboration (loaded files, pending declarations, warnings)."""
 
-    def __init__(self, path: str) -> None:
+    def __init__(self, path: str, read_doc: ReadDoc) -> None:
         self.path = path
+        self.read_doc = read_doc
         self.root_dir = os.path.dirname(os.path.abspath(path)) if path else os.getcwd()
         self.files: dict[str, FileScope] = {}
         self.pending: list[Pending] = []
@@ -83,7 +88,7 @@ class Elaborator:
             if not os.path.isfile(target):
                 raise SpecError.at("E155", f"imported file {rel!r} not found (looked for {target})",
                                    target_node.span, "import paths are relative to the importing file")
-            subdoc = _parse_file_doc(target, target_node.span)
+            subdoc = self.read_doc(target, target_node.span)
             child = self.load_file(subdoc, target, chain + (real,))
             self.files[real] = child
             scope.imports[alias] = child
@@ -285,21 +290,7 @@ class Elaborator:
         return Model(tuple(variables), name, self.path, tuple(self.warnings), description, telemetry_bits).check()
 
 
-# ---- helpers -----------------------------------------------------------------------------------
-def _parse_file_doc(path: str, span: Span | None) -> DMap:
-    from iswhm_dsl.io import read_text
-
-    ext = os.path.splitext(path.lower()[:-3] if path.lower().endswith(".gz") else path.lower())[1]
-    if ext in (".yaml", ".yml"):
-        from iswhm_dsl.grammar import yaml_spec as front
-    elif ext == ".iswhm":
-        from iswhm_dsl.grammar import lark_spec as front  # written by the .iswhm front-end
-    else:
-        raise SpecError.at("E155", f"cannot import {os.path.basename(path)!r}: imports must be .yaml, .yml or "
-                           ".iswhm files", span)
-    return front.parse_doc(read_text(path), path)
-
-
-def elaborate(doc: DMap, path: str) -> Model:
-    """A parsed spec document -> flat validated :class:`Model` (imports resolved relative to ``path``)."""
-    return Elaborator(path).run(doc)
+def elaborate(doc: DMap, path: str, read_doc: ReadDoc) -> Model:
+    """A parsed spec document -> flat validated :class:`Model`; ``import:`` paths are resolved relative
+    to ``path`` and their documents read by ``read_doc(path, span)`` (the loader's :func:`read_doc`)."""
+    return Elaborator(path, read_doc).run(doc)
