@@ -21,25 +21,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def writer_for(path: str):
-    """The ``write`` function for OUT's extension, or E003 naming the formats that can be written."""
-    import importlib
-
-    from iswhm_dsl.errors import Span, SpecError
-    from iswhm_dsl.loader import FORMATS, format_of
-
-    ext = format_of(path)
-    try:
-        module = importlib.import_module(FORMATS[ext])
-    except ModuleNotFoundError:
-        module = None
-    write = getattr(module, "write", None)
-    if write is None:
-        raise SpecError.at("E003", f"format {ext!r} can be read but not written", Span(path),
-                           "write .yaml, .iswhm, .bif or .net")
-    return write
-
-
 def encode(path: str, text: str) -> bytes:
     """UTF-8 bytes, gzip-compressed (without a time stamp, so output is reproducible) for ``.gz``."""
     data = text.encode("utf-8")
@@ -51,10 +32,12 @@ def encode(path: str, text: str) -> bytes:
 
 
 def run(args: argparse.Namespace) -> int:
+    from iswhm_dsl.errors import Span
     from iswhm_dsl.io import atomic_write
-    from iswhm_dsl.loader import load
+    from iswhm_dsl.loader import format_of, load, writer
 
-    write = writer_for(args.output)  # refuse an unwritable format before reading anything
+    # refuse an unwritable format before reading anything
+    write = writer(format_of(args.output), Span(args.output))
     model = load(args.input)
     for diag in model.warnings:
         print(diag.format(), file=sys.stderr)
