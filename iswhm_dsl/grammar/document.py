@@ -120,10 +120,3 @@ def check_keys(node: DMap, allowed: set[str] | frozenset[str], what: str) -> Non
             close = difflib.get_close_matches(key, sorted(allowed), n=1)
             hint = f"did you mean {close[0]!r}?" if close else "allowed: " + ", ".join(sorted(allowed))
             raise SpecError.at("E103", f"unknown key {key!r} in {what}", node.key_span(key), hint)
-
-
-def require(node: DMap, key: str, what: str) -> DNode:
-    value = node.get(key)
-    if value is None:
-        raise SpecError.at("E104", f"{what} needs the key {key!r}", node.span)
-    return value
