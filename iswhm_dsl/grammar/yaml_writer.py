@@ -1,9 +1,9 @@
-"""Model -> YAML spec text (contracts/spec_schema.md), exact and deterministic.
+"""Model -> YAML spec text (docs/spec-format.md), exact and deterministic.
 
 Scalars are written by hand rather than by ``yaml.dump``: numbers go out as the exact text of
 :func:`iswhm_dsl.numbers.format_fraction` (unquoted, never rounded), and a name is left plain only
 when no YAML reader could take it for anything but a string; otherwise it is double-quoted with
-escapes. ``yaml_spec.parse(write(m), path) == m`` for every valid flat model.
+escapes. ``loader.parse(write(m), 'm.yaml') == m`` for every valid flat model.
 """
 from __future__ import annotations
 
