@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 from iswhm_dsl.errors import Span, SpecError
 from iswhm_dsl.io import read_text
-from iswhm_dsl.nxt_sim.osek.oil import OilConfig
+from iswhm_dsl.nxt_sim.osek.oil_config import OilConfig
 from iswhm_dsl.nxt_sim.osek.rta import RtaTask
 from iswhm_dsl.nxt_sim.osek.tasks import Compute, GetResource, ReleaseResource
 

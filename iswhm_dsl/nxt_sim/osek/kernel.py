@@ -20,7 +20,7 @@ from typing import Callable, Mapping, NamedTuple
 
 from iswhm_dsl.errors import IswhmError, Span
 from iswhm_dsl.nxt_sim.osek.kernel_errors import KernelError, StatusType
-from iswhm_dsl.nxt_sim.osek.oil import OilConfig
+from iswhm_dsl.nxt_sim.osek.oil_config import OilConfig
 from iswhm_dsl.nxt_sim.osek.tasks import (
     ActivateTask,
     Body,

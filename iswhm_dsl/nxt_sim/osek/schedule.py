@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from iswhm_dsl.nxt_sim.osek.costs import CostFile
-from iswhm_dsl.nxt_sim.osek.oil import OilConfig
+from iswhm_dsl.nxt_sim.osek.oil_config import OilConfig
 from iswhm_dsl.nxt_sim.osek.kernel import Kernel
 from iswhm_dsl.nxt_sim.osek.rta import analyse
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from iswhm_dsl.nxt_sim.rover.faults import FaultSet
-from iswhm_dsl.nxt_sim.osek.oil import OilConfig
+from iswhm_dsl.nxt_sim.osek.oil_config import OilConfig
 from iswhm_dsl.nxt_sim.osek.kernel import Kernel
 from iswhm_dsl.nxt_sim.rover.plant import Rock, Rover, RoverParams, SandPatch
 from iswhm_dsl.nxt_sim.rover.software import Reasoner, Software, SoftwareConfig
