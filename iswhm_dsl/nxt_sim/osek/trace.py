@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from iswhm_dsl.nxt_sim.osek.kernel import TraceEvent
+from iswhm_dsl.nxt_sim.osek.kernel_records import TraceEvent
 
 
 def execution_intervals(trace: Iterable[TraceEvent], end: int) -> list[tuple[str, int, int]]:
