@@ -74,7 +74,7 @@ def check_writable(path: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
-    from iswhm_dsl.nxt_sim.campaign import plan_campaign, run_campaign
+    from iswhm_dsl.nxt_sim.campaign.runner import plan_campaign, run_campaign
     from iswhm_dsl.nxt_sim.campaign.draw import parse_mix
     from iswhm_dsl.nxt_sim.campaign.progress import Progress
 

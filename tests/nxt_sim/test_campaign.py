@@ -22,7 +22,7 @@ from iswhm_dsl.bundled import SCENARIOS
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.nxt_sim.campaign import draw as campaign_draw
 from iswhm_dsl.nxt_sim.rover import fault_classes
-from iswhm_dsl.nxt_sim.campaign import build_report, plan_campaign, run_campaign
+from iswhm_dsl.nxt_sim.campaign.runner import build_report, plan_campaign, run_campaign
 from iswhm_dsl.nxt_sim.campaign.draw import Draw, DrawConfig, draw_run, parse_mix
 from iswhm_dsl.nxt_sim.campaign.executors import chunks
 from iswhm_dsl.nxt_sim.campaign.progress import Progress

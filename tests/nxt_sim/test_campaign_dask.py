@@ -12,7 +12,7 @@ import pytest
 distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed (pip install 'iswhm[dask]')")
 
 from iswhm_dsl.errors import IswhmError  # noqa: E402
-from iswhm_dsl.nxt_sim.campaign import plan_campaign, run_campaign  # noqa: E402
+from iswhm_dsl.nxt_sim.campaign.runner import plan_campaign, run_campaign  # noqa: E402
 
 
 @pytest.fixture(scope="module")
