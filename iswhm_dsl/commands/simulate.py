@@ -36,7 +36,7 @@ def run(args: argparse.Namespace) -> int:
     result = simulate(scenario, args.seed, args.target)
     wall = time.perf_counter() - t0
     files = {"trace.csv": outputs.trace_csv(result), "trace.png": outputs.trace_png(result),
-             "schedule.png": outputs.schedule_png(result), "report.json": outputs.report_json(result, wall)}
+             "schedule.png": outputs.schedule_png(result), "report.json": outputs.run_report_json(result, wall)}
     out = args.output or f"sim-{scenario.name}"
     atomic_write_dir(out, files)
     o = result.outcome

@@ -181,7 +181,7 @@ def schedule_png(run, window: tuple[float, float] | None = None) -> bytes:
     return _figure_bytes(fig)
 
 
-def report(run, wall_s: float) -> dict:
+def run_report(run, wall_s: float) -> dict:
     """report.json: the outcome, speed, engine, and per task the kernel's observations."""
     k = run.world.kernel
     out = run.outcome.to_json_dict()
@@ -207,5 +207,5 @@ def report(run, wall_s: float) -> dict:
     return out
 
 
-def report_json(run, wall_s: float) -> str:
-    return json.dumps(report(run, wall_s), indent=2, sort_keys=True) + "\n"
+def run_report_json(run, wall_s: float) -> str:
+    return json.dumps(run_report(run, wall_s), indent=2, sort_keys=True) + "\n"
