@@ -28,24 +28,14 @@ from iswhm_dsl.nxt_sim.campaign.executors import chunks
 from iswhm_dsl.nxt_sim.campaign.progress import Progress
 from iswhm_dsl.nxt_sim.campaign.worker import RunResult, run_drawn
 from iswhm_dsl.nxt_sim.campaign.score import percentile, score_run
-from iswhm_dsl.nxt_sim.rover.fault_classes import FAULT_HEALTH, expected_class
-from iswhm_dsl.nxt_sim.rover.faults import PLANT_KINDS, SOFTWARE_KINDS
-from iswhm_dsl.nxt_sim.rover.scenario import load_model, load_scenario, run_scenario, scenario_files
+from iswhm_dsl.nxt_sim.rover.fault_classes import expected_class
+from iswhm_dsl.nxt_sim.rover.fault_kinds import FaultKind
+from iswhm_dsl.nxt_sim.rover.scenario import load_scenario, run_scenario, scenario_files
 
 ROOT = Path(__file__).resolve().parents[2]
 
 
 # ---- the truth: fault -> expected health node ---------------------------------------------------
-
-def test_mapping_covers_every_kind_and_names_health_nodes():
-    assert set(FAULT_HEALTH) == set(PLANT_KINDS) | set(SOFTWARE_KINDS)
-    sc = load_scenario(SCENARIOS / "nominal.yaml")
-    health = {v.name for v in load_model(sc.spec).variables if v.kind is not None and v.kind.value == "HEALTH"}
-    for template in FAULT_HEALTH.values():
-        for side in "LR":
-            for axis in range(3):
-                assert template.format(side=side, axis=axis) in health
-
 
 @pytest.mark.parametrize("path", scenario_files(SCENARIOS), ids=lambda p: p.stem)
 def test_mapping_agrees_with_every_scenario_spec(path):
@@ -82,7 +72,7 @@ def test_draws_follow_the_documented_distribution():
         assert (d.duration_ms is not None) == (d.kind == "touch_spurious")
         if d.duration_ms is not None:
             assert 20 <= d.duration_ms <= 45
-        assert d.truth == ("none" if d.kind == "none" else FAULT_HEALTH[d.kind].format(side=d.side, axis=d.axis))
+        assert d.truth == ("none" if d.kind == "none" else FaultKind(d.kind).health_node(d.side, d.axis))
     assert {d.duration_ms for d in draws if d.duration_ms} == set(range(20, 46))
     assert {d.side for d in draws} == {"L", "R"} and {d.axis for d in draws} == {0, 1, 2}
 

@@ -14,20 +14,20 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from iswhm_dsl.errors import IswhmError
-from iswhm_dsl.nxt_sim.rover.fault_classes import FAULT_HEALTH, NOMINAL, expected_class
+from iswhm_dsl.nxt_sim.rover.fault_classes import NOMINAL, expected_class
+from iswhm_dsl.nxt_sim.rover.fault_kinds import SCENARIO_KINDS, FaultKind
 from iswhm_dsl.nxt_sim.rover.faults import Fault
 
 # The default mix: nominal runs and the fault kinds a scenario spec covers, as integer weights.
-SCENARIO_MIX = (("none", 2), ("motor_blocked", 1), ("tread_stuck", 1), ("acc_noisy", 1),
-                ("touch_spurious", 1), ("deadband_overlap", 1), ("fs_fault", 1))
-# Every fault kind faults.py knows (the three no scenario covers included).
-ALL_MIX = (("none", 3),) + tuple((k, 1) for k in FAULT_HEALTH)
+SCENARIO_MIX = ((NOMINAL, 2),) + tuple((k, 1) for k in SCENARIO_KINDS)
+# Every fault kind of the registry (the three no scenario covers included).
+ALL_MIX = ((NOMINAL, 3),) + tuple((k, 1) for k in FaultKind)
 MIXES = {"scenarios": SCENARIO_MIX, "all": ALL_MIX}
 
 # Severity ranges per kind (uniform); kinds without a graded severity use 1.0.
-SEVERITY = {"motor_blocked": (0.6, 1.0),  # >= 0.6 stalls the motor (faults.py)
-            "tread_stuck": (0.5, 1.0), "acc_noisy": (0.5, 1.0), "fs_fault": (0.5, 1.0),
-            "ultrasonic_invalid": (0.5, 1.0), "battery_weak": (0.5, 1.0)}
+SEVERITY = {FaultKind.MOTOR_BLOCKED: (0.6, 1.0),  # >= 0.6 stalls the motor (fault_kinds.py)
+            FaultKind.TREAD_STUCK: (0.5, 1.0), FaultKind.ACC_NOISY: (0.5, 1.0), FaultKind.FS_FAULT: (0.5, 1.0),
+            FaultKind.ULTRASONIC_INVALID: (0.5, 1.0), FaultKind.BATTERY_WEAK: (0.5, 1.0)}
 # touch_spurious lasts this long (uniform, whole ms; other faults stay): at least the control task's
 # 20 ms period (rover.oil), so the control software surely sees the pulse and acts on it; a shorter
 # pulse can fall between its reads, and then the software does nothing wrong to diagnose.
@@ -52,9 +52,9 @@ class DrawConfig:
         if not self.mix or any(w < 0 for _, w in self.mix) or sum(w for _, w in self.mix) <= 0:
             raise IswhmError.at("E672", "the fault mix needs at least one positive weight")
         for kind, _ in self.mix:
-            if kind != NOMINAL and kind not in FAULT_HEALTH:
+            if kind != NOMINAL and kind not in set(FaultKind):
                 raise IswhmError.at("E672", f"unknown fault kind {kind!r} in the mix",
-                                    hint="one of none, " + ", ".join(FAULT_HEALTH))
+                                    hint="one of none, " + ", ".join(FaultKind))
         lo, hi = self.noise
         if not 0 < lo <= hi <= 10:
             raise IswhmError.at("E672", f"noise scale range [{lo:g}, {hi:g}] must satisfy 0 < lo <= hi <= 10")
@@ -76,7 +76,7 @@ class Draw:
     """What run ``index`` injects: one fault (or none), the sensor-noise scale and the world seed."""
 
     index: int
-    kind: str  # a fault kind, or "none"
+    kind: str  # a fault kind (a FaultKind, or its name as the mix gives it), or "none"
     side: str
     axis: int
     onset_ms: int
@@ -100,9 +100,10 @@ class Draw:
         d = {"index": self.index, "kind": self.kind}
         if self.kind != NOMINAL:
             d.update(onset_ms=self.onset_ms, severity=self.severity, duration_ms=self.duration_ms)
-            if "{side}" in FAULT_HEALTH[self.kind]:
+            per = FaultKind(self.kind).per
+            if per == "side":
                 d["side"] = self.side
-            if "{axis}" in FAULT_HEALTH[self.kind]:
+            if per == "axis":
                 d["axis"] = self.axis
         d.update(noise=self.noise, world_seed=self.world_seed, truth=self.truth)
         return d
@@ -131,7 +132,7 @@ def draw_run(config: DrawConfig, seed: int, index: int) -> Draw:
     lo, hi = config.severity.get(kind, (1.0, 1.0))
     severity = round(lo + (hi - lo) * u_sev, 3)
     duration = None
-    if kind == "touch_spurious":
+    if kind == FaultKind.TOUCH_SPURIOUS:
         a, b = config.touch_pulse_ms
         duration = a + min(int(u_dur * (b - a + 1)), b - a)
     n_lo, n_hi = config.noise

@@ -18,7 +18,8 @@ import math
 import statistics
 from dataclasses import dataclass
 
-from iswhm_dsl.nxt_sim.rover.fault_classes import FAULT_HEALTH, NOMINAL
+from iswhm_dsl.nxt_sim.rover.fault_classes import NOMINAL
+from iswhm_dsl.nxt_sim.rover.fault_kinds import FaultKind
 
 AMBIGUOUS = "ambiguous"
 
@@ -108,7 +109,7 @@ def possible_classes(mix, health: list[str]) -> list[str]:
             continue
         for side in "LR":
             for axis in range(3):
-                out.add(FAULT_HEALTH[kind].format(side=side, axis=axis))
+                out.add(FaultKind(kind).health_node(side, axis))
     return [c for c in [NOMINAL] + health if c in out]
 
 

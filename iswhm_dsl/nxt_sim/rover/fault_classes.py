@@ -1,8 +1,9 @@
 """Which HEALTH node a fault should pull below 0.5: the ground truth a diagnosis is scored against.
 
-One table for every fault kind of :mod:`iswhm_dsl.nxt_sim.rover.faults`, the same mapping the scenario specs
-state in their ``expect: culprit:`` (tests/test_campaign.py checks every spec against it). Only
-the scorer reads it; the health model never does.
+The node of each kind is the :class:`~iswhm_dsl.nxt_sim.rover.fault_kinds.FaultKind` registry's
+``health``, the same mapping the scenario specs state in their ``expect: culprit:``
+(tests/nxt_sim/test_campaign.py checks every spec against it). Only the scorer reads it; the health
+model never does.
 
 >>> from iswhm_dsl.nxt_sim.rover.faults import Fault
 >>> expected_health(Fault("motor_blocked", 6000.0, side="L"))
@@ -14,23 +15,10 @@ from iswhm_dsl.nxt_sim.rover.faults import Fault
 
 NOMINAL = "none"  # the class of a run without a fault (and of a run with no alarm)
 
-# kind -> the HEALTH node, with {side} (L/R) and {axis} (0/1/2) filled in from the fault
-FAULT_HEALTH = {
-    "motor_blocked": "{side}_motor.health",
-    "tread_stuck": "{side}_motor.tread_health",
-    "acc_stuck": "acc[{axis}].health",
-    "acc_noisy": "acc[{axis}].health",
-    "touch_spurious": "Health_SW",  # the control software stops on the raw touch pulse (Fig. 7)
-    "ultrasonic_invalid": "Health_obstacle",
-    "battery_weak": "Health_batt",
-    "fs_fault": "Health_FS",
-    "deadband_overlap": "Health_SW",
-}
-
 
 def expected_health(fault: Fault) -> str:
     """The HEALTH node ``fault`` should be diagnosed as."""
-    return FAULT_HEALTH[fault.kind].format(side=fault.side, axis=fault.axis)
+    return fault.kind.health_node(fault.side, fault.axis)
 
 
 def expected_class(faults) -> str:

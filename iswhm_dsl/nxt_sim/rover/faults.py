@@ -1,8 +1,8 @@
 """Fault injections: what goes wrong, when, for how long and how badly.
 
-A :class:`Fault` is data; the plant (rover.py) and the software load (software.py) ask a
-:class:`FaultSet` which faults of their kinds are active at a time and apply them. Plant kinds
-change the physics or a sensor, software kinds change the software's behaviour.
+A :class:`Fault` is data; the plant (plant.py) and the software load (software.py) ask a
+:class:`FaultSet` which faults of their kinds are active at a time and apply them. The kinds, and
+what each does, are the :class:`~iswhm_dsl.nxt_sim.rover.fault_kinds.FaultKind` registry.
 """
 from __future__ import annotations
 
@@ -10,26 +10,14 @@ from dataclasses import dataclass
 from typing import Iterable, Mapping
 
 from iswhm_dsl.errors import IswhmError, Span
+from iswhm_dsl.nxt_sim.rover.fault_kinds import FaultKind
 
-PLANT_KINDS = {
-    "motor_blocked": "the motor of `side` is braked by a torque of severity x 1 N m (>= 0.6 stalls it)",
-    "tread_stuck": "the tread of `side` is stuck in sand: traction falls and sinkage resistance rises",
-    "acc_stuck": "accelerometer `axis` holds the value it had at onset",
-    "acc_noisy": "accelerometer `axis` gets 1 + 20 x severity times its noise",
-    "touch_spurious": "the touch sensor reads pressed while active (a spurious pulse)",
-    "ultrasonic_invalid": "each sonar sample is invalid (255) with probability severity",
-    "battery_weak": "the battery's internal resistance grows by 1 + 4 x severity",
-}
-SOFTWARE_KINDS = {
-    "fs_fault": "file-store writes fail and are retried (severity = share of failing writes)",
-    "deadband_overlap": "the speed controller's push and coast dead-bands overlap (a design flaw)",
-}
 SIDES = ("L", "R")
 
 
 @dataclass(frozen=True)
 class Fault:
-    kind: str
+    kind: FaultKind  # given as a FaultKind or its name
     onset_ms: float
     duration_ms: float | None = None  # None: lasts to the end of the run
     severity: float = 1.0  # in [0, 1]
@@ -39,9 +27,11 @@ class Fault:
 
     def __post_init__(self) -> None:
         where = self.span
-        if self.kind not in PLANT_KINDS and self.kind not in SOFTWARE_KINDS:
+        try:
+            object.__setattr__(self, "kind", FaultKind(self.kind))
+        except ValueError:
             raise IswhmError.at("E621", f"unknown fault kind {self.kind!r}", where,
-                                f"one of {', '.join(sorted(PLANT_KINDS | SOFTWARE_KINDS))}")
+                                f"one of {', '.join(sorted(FaultKind))}") from None
         if not self.onset_ms >= 0:
             raise IswhmError.at("E621", f"fault onset {self.onset_ms} ms must be >= 0", where)
         if self.duration_ms is not None and not self.duration_ms > 0:
@@ -85,7 +75,7 @@ class FaultSet:
     def __bool__(self) -> bool:
         return bool(self.faults)
 
-    def active(self, kind: str, t_ms: float, side: str | None = None,
+    def active(self, kind: FaultKind, t_ms: float, side: str | None = None,
                axis: int | None = None) -> Fault | None:
         """The most severe active fault of ``kind`` (ties: the first listed), or None."""
         best = None
@@ -100,7 +90,7 @@ class FaultSet:
                 best = f
         return best
 
-    def severity(self, kind: str, t_ms: float, side: str | None = None,
+    def severity(self, kind: FaultKind, t_ms: float, side: str | None = None,
                  axis: int | None = None) -> float:
         f = self.active(kind, t_ms, side, axis)
         return 0.0 if f is None else f.severity

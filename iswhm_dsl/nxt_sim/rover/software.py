@@ -22,6 +22,7 @@ import numpy as np
 
 from iswhm_dsl.errors import IswhmError
 from iswhm_dsl.nxt_sim.osek.costs import CostModel
+from iswhm_dsl.nxt_sim.rover.fault_kinds import FaultKind
 from iswhm_dsl.nxt_sim.rover.faults import FaultSet
 from iswhm_dsl.nxt_sim.osek.kernel_errors import StatusType
 from iswhm_dsl.nxt_sim.rover.plant import Rover, Sensors
@@ -229,7 +230,7 @@ class Software:
 
     def _fs_attempt(self, nbytes: int, cost_us: float):
         """One write to the file store (a failing store refuses a share ``severity`` of writes)."""
-        sev = self.faults.severity("fs_fault", self.plant.t_ms)
+        sev = self.faults.severity(FaultKind.FS_FAULT, self.plant.t_ms)
         fail = bool(sev) and self.rng.random() < sev
         self._get((yield GetResource(RES_FS)))
         ok = self.fs.try_write(nbytes, fail)
@@ -299,7 +300,7 @@ class Software:
                 elif cfg.cmd_stop_ms is not None and t >= cfg.cmd_stop_ms:
                     mode, reason = "stop", "mission"
             if mode == "drive":
-                flawed = cfg.deadband_overlap or self.faults.active("deadband_overlap", t) is not None
+                flawed = cfg.deadband_overlap or self.faults.active(FaultKind.DEADBAND_OVERLAP, t) is not None
                 new_modes, d = [], []
                 for i in (0, 1):
                     m, duty_i, toggled = self._speed_law(i, speeds[i], modes[i], flawed)
