@@ -155,6 +155,8 @@ def confusion_rows(report: dict) -> list[list[str]]:
 
 
 def human(report: dict) -> str:
+    from iswhm_dsl.targets.base import get_target
+
     draw, base = report["draw"], report["base"]
     total = sum(draw["mix"].values())
     mix = ", ".join(f"{k} {100 * w / total:.1f} %" for k, w in draw["mix"].items() if w)
@@ -178,7 +180,7 @@ def human(report: dict) -> str:
         f"p90 {_ms(lat['p90'])} ms, max {_ms(lat['max'])} ms",
     ]
     low = report["below_floor"]
-    if report["target"].startswith("q"):              # only the q formats have a certified P(e) floor
+    if get_target(report["target"]).has_floor:
         lines.append(f"below the P(e) floor: {low['below']}/{low['iswhm_runs']} ISWHM cycles "
                      f"({100 * low['below'] / max(low['iswhm_runs'], 1):.2f} %), in {low['runs_with_any']}/"
                      f"{report['completed']} runs (the bound does not hold there; the task raises its flag)")

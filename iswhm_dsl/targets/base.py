@@ -54,6 +54,7 @@ class Target:
     name: str = ""
     kind: str = ""            # "fixed" | "float" | "bfp"
     word_bits: int = 0
+    has_floor = False         # the certificate bounds P(e) from below (the q formats): a class attribute
 
     @property
     def one(self):
@@ -81,6 +82,7 @@ class FixedTarget(Target):
     frac_bits: int = 15
     base: str = "q15"
     kind: str = "fixed"
+    has_floor = True
 
     def __post_init__(self):
         if not (1 <= self.frac_bits < self.word_bits):

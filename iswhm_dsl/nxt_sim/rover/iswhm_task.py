@@ -221,6 +221,6 @@ def certified_floor_raw(model: Model, circuit, target: str) -> int:
 
     health = [model.index(v.name) for v in model.of_kind(Kind.HEALTH)]
     t = runtime_target(target, circuit, health)
-    if t.kind != "fixed":
+    if not t.has_floor:
         return 0
     return int(analyse(circuit, t, health).floor_raw)
