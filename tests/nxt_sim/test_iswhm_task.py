@@ -1,9 +1,8 @@
 """The ISWHM task (nxt_sim/rover/iswhm_task.py) inside the simulated rover: its cycle cost, its evidence
 (against the preprocessing oracle over every pushed sample), its posteriors (against exact
-variable elimination), the certified-floor flag, and the float fallback."""
+variable elimination) and the certified-floor flag."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
@@ -13,7 +12,7 @@ from iswhm_dsl.nxt_sim.osek.costs import CostModel
 from iswhm_dsl.nxt_sim.rover.iswhm_task import Commands, IswhmTask, certified_floor_raw
 from iswhm_dsl.nxt_sim.rover.scenario import DEFAULT_OIL, _compiled, _load_model
 
-from test_preprocess import oracle_run  # noqa: E402
+from codegen.test_preprocess import oracle_run  # the preprocessing oracle (tests/codegen)
 from oracles.rover_oracle import ve_marginal
 
 SPEC = str(Path(__file__).resolve().parents[2] / "specs" / "rover" / "rover.yaml")
@@ -127,14 +126,3 @@ def test_q31_flags_evidence_below_the_certified_floor(rover):
     strict = IswhmTask(model, circuit, target="q31", commands=Commands(fwd_ms=1200), floor_raw=(1 << 31) - 1)
     run_world(strict, 1500)
     assert all(r.below_floor for r in strict.records)
-
-
-def test_float_fallback_when_the_emulation_is_missing(rover, monkeypatch):
-    model, circuit = rover
-    monkeypatch.setitem(sys.modules, "iswhm_dsl.tables.emulate", None)  # import fails
-    task = IswhmTask(model, circuit, target="q31", commands=Commands(fwd_ms=1200), floor_raw=0)
-    assert "float64" in task.engine and "unavailable" in task.engine
-    run_world(task, 1000)
-    rec = task.records[-1]
-    exact = ve_marginal(model, rec.evidence, "Health_SW")["ok"]
-    assert rec.posteriors["Health_SW"] == pytest.approx(exact, abs=1e-9)

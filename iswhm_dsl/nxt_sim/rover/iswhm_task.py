@@ -27,6 +27,7 @@ import numpy as np
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.model import Kind, Model
 from iswhm_dsl.codegen.preprocess import Preprocessor, plan_of
+from iswhm_dsl.tables.emulate import FixedPointRuntime, clamps_of
 
 ACC_COUNTS_PER_G = 200
 G = 9.81
@@ -72,7 +73,7 @@ class RunRecord:
 
 @dataclass
 class _Evaluator:
-    """Bit-exact fixed-point emulation (or the float evaluator when it is unavailable)."""
+    """The target's bit-exact emulation of the generated C evaluator."""
 
     model: Model
     circuit: object
@@ -84,12 +85,6 @@ class _Evaluator:
     def __post_init__(self):
         self._memo: dict[tuple, tuple] = {}
         self.health = [self.model.index(v.name) for v in self.model.of_kind(Kind.HEALTH)]
-        try:
-            from iswhm_dsl.tables.emulate import FixedPointRuntime, clamps_of
-        except ImportError:  # the emulation ships with the package; kept working without it
-            self.engine = "float64 (fixed-point emulation unavailable)"
-            self.rt = None
-            return
         self.t = runtime_target(self.target, self.circuit, self.health)
         self.rt = FixedPointRuntime(self.circuit, self.t, clamps_of(self.model), self.floor_raw)
         self.engine = f"fixed-point emulation {self.t.name}"
@@ -105,8 +100,6 @@ class _Evaluator:
         return dict(hit[0]), hit[1], hit[2]
 
     def _run(self, observed: dict[int, int]) -> tuple[dict[str, float], float, bool]:
-        if self.rt is None:
-            return self._float(observed)
         rt, t = self.rt, self.t
         rt.unobserve_all()
         for v, s in observed.items():
@@ -119,17 +112,6 @@ class _Evaluator:
             post[self.model.variables[v].name] = float(t.posterior_to_fraction(rt.posterior(v, 0)))
             below = below or rt.below_floor
         return post, float(t.to_fraction(f)), bool(below)
-
-    def _float(self, observed):
-        """The float64 evaluator of iswhm_dsl.runtime (used only without the emulation)."""
-        from iswhm_dsl.infer.evaluate import downward, evidence_lambda, marginals, upward
-
-        clamps = {i: v.state_index(v.clamp) for i, v in enumerate(self.model.variables) if v.clamp is not None}
-        lam = evidence_lambda(self.circuit, {**clamps, **observed})
-        values = upward(self.circuit, lam)
-        pe, posts, _ = marginals(self.circuit, values, downward(self.circuit, values))
-        return ({self.model.variables[v].name: float(posts[v][0]) for v in self.health}, float(pe),
-                float(pe) <= 0)
 
 
 class IswhmTask:
