@@ -4,7 +4,6 @@ documented pattern, the posteriors match exact inference, and bad scenario files
 from __future__ import annotations
 
 import dataclasses
-import sys
 from pathlib import Path
 
 import pytest
