@@ -4,7 +4,7 @@
 for a run: a run that fails becomes a :class:`RunFailure` with its index, its seeds and the error,
 so the campaign can report it. The world is assembled as :func:`scenario.simulate` assembles it,
 plus the drawn sensor-noise scale on the plant's noise parameters (the scenario schema has no
-noise key yet; tests/test_campaign.py checks that a scale of 1 gives exactly run_scenario's outcome).
+noise key yet; tests/nxt_sim/test_campaign.py checks that a scale of 1 gives exactly run_scenario's outcome).
 """
 from __future__ import annotations
 
