@@ -26,6 +26,11 @@ from iswhm_dsl.nxt_sim.rover.faults import FaultSet
 G = 9.81
 DEG = 180.0 / math.pi
 NOISE_BLOCK = 1024
+# The kinds the plant applies, bound once: looking a member up on the Enum class costs about a
+# microsecond, which the 1 ms step would pay several times over.
+(MOTOR_BLOCKED, TREAD_STUCK, ACC_STUCK, ACC_NOISY, TOUCH_SPURIOUS, ULTRASONIC_INVALID,
+ BATTERY_WEAK) = (FaultKind.MOTOR_BLOCKED, FaultKind.TREAD_STUCK, FaultKind.ACC_STUCK, FaultKind.ACC_NOISY,
+                  FaultKind.TOUCH_SPURIOUS, FaultKind.ULTRASONIC_INVALID, FaultKind.BATTERY_WEAK)
 
 
 @dataclass(frozen=True)
@@ -215,7 +220,7 @@ class Rover:
         # battery terminal voltage, solved with the motor currents (linear in V)
         rb = p.batt_r
         if faulty:
-            rb *= 1 + 4 * faults.severity(FaultKind.BATTERY_WEAK, t)
+            rb *= 1 + 4 * faults.severity(BATTERY_WEAK, t)
         v_oc = p.v_empty + (p.v_full - p.v_empty) * self.soc
         vt = ((v_oc - self.v_polar - rb * p.idle_current + rb * k * (dl * wl + dr * wr) / rm)
               / (1 + rb * (dl * dl + dr * dr) / rm))
@@ -238,14 +243,14 @@ class Rover:
             rrl = rrr = p.rolling
         blockl = blockr = 0.0
         if faulty:
-            stuck = faults.severity(FaultKind.TREAD_STUCK, t, "L")
+            stuck = faults.severity(TREAD_STUCK, t, "L")
             if stuck:
                 mul, rrl = mul * (1 - 0.9 * stuck), rrl + 2.0 * stuck
-            stuck = faults.severity(FaultKind.TREAD_STUCK, t, "R")
+            stuck = faults.severity(TREAD_STUCK, t, "R")
             if stuck:
                 mur, rrr = mur * (1 - 0.9 * stuck), rrr + 2.0 * stuck
-            blockl = faults.severity(FaultKind.MOTOR_BLOCKED, t, "L")
-            blockr = faults.severity(FaultKind.MOTOR_BLOCKED, t, "R")
+            blockl = faults.severity(MOTOR_BLOCKED, t, "L")
+            blockr = faults.severity(MOTOR_BLOCKED, t, "R")
         r, inv_slip = p.sprocket, 1.0 / p.v_slip
         fl = mul * n_side * math.tanh((r * wl - vsl) * inv_slip)
         fr = mur * n_side * math.tanh((r * wr - vsr) * inv_slip)
@@ -295,10 +300,10 @@ class Rover:
         else:
             for a in (0, 1, 2):
                 noise = sigma * row[a]
-                sev = faults.severity(FaultKind.ACC_NOISY, t, axis=a)
+                sev = faults.severity(ACC_NOISY, t, axis=a)
                 if sev:
                     noise *= 1 + 20 * sev
-                if faults.active(FaultKind.ACC_STUCK, t, axis=a) is not None:
+                if faults.active(ACC_STUCK, t, axis=a) is not None:
                     if self._acc_stuck[a] is None:
                         self._acc_stuck[a] = out[a]
                     out[a] = self._acc_stuck[a]
@@ -307,7 +312,7 @@ class Rover:
                 out[a] = acc_true[a] + noise
         # touch bumper
         touch = gap - dt * v <= 0 or t < self._touch_until
-        if faulty and faults.active(FaultKind.TOUCH_SPURIOUS, t) is not None:
+        if faulty and faults.active(TOUCH_SPURIOUS, t) is not None:
             touch = True
         self.touch = touch
         if t % p.sonar_period_ms == 0:
@@ -337,7 +342,7 @@ class Rover:
         u = self.rng.random()
         invalid = u < p.sonar_invalid_p
         if self.faults:
-            sev = self.faults.severity(FaultKind.ULTRASONIC_INVALID, self.t_ms)
+            sev = self.faults.severity(ULTRASONIC_INVALID, self.t_ms)
             if sev and u < max(sev, p.sonar_invalid_p):
                 invalid = True
         if invalid or cm > p.sonar_max_cm:
