@@ -93,6 +93,7 @@ def warning(code: str, message: str, span: Span | None = None, hint: str = "") -
 #   E0xx files and I/O         E1xx spec syntax (YAML, Lark)   E15x modules/imports/params
 #   E17x flight rules          E2xx model invariants           E3xx foreign formats (BIF, .net, XMLBIF, UAI)
 #   E4xx circuits/compile      E5xx runtime tables            E6xx simulator/OIL/scenarios
+#   E7xx diagnosis tests (traces, case files, model campaigns)
 #   ISWxxx verifier findings (see iswhm_dsl/verify)
 CODES: dict[str, str] = {
     "E001": "file not found or unreadable",
@@ -240,4 +241,15 @@ CODES: dict[str, str] = {
     "E674": "a local campaign worker process died (its runs are named)",
     "E675": "bad --runs, --seed, --jobs or --horizon-periods",
     "E676": "campaign -o FILE cannot be written",
+    "E700": "signal trace empty",
+    "E701": "signal trace without a t_ms column",
+    "E702": "signal trace column unknown or repeated",
+    "E703": "signal trace lacks a signal the spec observes",
+    "E704": "signal trace time goes backwards",
+    "E705": "signal trace cell not a finite number",
+    "E706": "signal trace value not an int32 whole number",
+    "E707": "signal trace signal without a sample",
+    "E708": "signal trace row with the wrong number of fields",
+    "E709": "model without evidence mappings",
+    "E710": "bad ISWHM period",
 }

@@ -314,9 +314,9 @@ NOISE_PARAMS = ("sonar_noise_cm", "acc_noise", "battery_noise_mv")
 
 
 def simulate(scenario: Scenario, seed: int | None = None, target: str = "bfp32", trace: bool = True,
-             noise: float = 1.0) -> Run:
+             noise: float = 1.0, task_type=None) -> Run:
     """Build the world of ``scenario`` (with ``seed`` if given, and the plant's sensor noise scaled
-    by ``noise``), run it, and score it."""
+    by ``noise``), run it with an ISWHM task of ``task_type`` (default IswhmTask), and score it."""
     from iswhm_dsl.nxt_sim.osek import oil as oil_mod
     from iswhm_dsl.nxt_sim.rover.faults import FaultSet
     from iswhm_dsl.nxt_sim.rover.iswhm_task import IswhmTask
@@ -330,7 +330,7 @@ def simulate(scenario: Scenario, seed: int | None = None, target: str = "bfp32",
     mtime = os.path.getmtime(scenario.spec)
     model = _load_model(scenario.spec, mtime)
     circuit = _compiled(scenario.spec, mtime)
-    task = IswhmTask(model, circuit, target=target, commands=scenario.commands,
+    task = (task_type or IswhmTask)(model, circuit, target=target, commands=scenario.commands,
                      floor_raw=_floor(scenario.spec, mtime, target))
     config = oil_mod.load(scenario.oil)
     defaults = RoverParams()
