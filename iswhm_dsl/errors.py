@@ -234,6 +234,7 @@ CODES: dict[str, str] = {
     "E653": "bad scenario value",
     "E654": "unknown culprit, or a culprit with no fault or onset",
     "E656": "scenario spec or OIL file not found",
+    "E657": "scenario spec observes signals the rover simulator does not produce, or none",
     "E670": "--dask without dask.distributed installed (pip install 'iswhm[dask]')",
     "E671": "Dask scheduler unreachable, or the local cluster cannot start",
     "E672": "bad --mix or --noise",

@@ -230,6 +230,7 @@ def parse_scenario(text: str, path: str) -> Scenario:
                   file_of("oil", DEFAULT_OIL), int(seed), float(duration), float(obstacle), tuple(rocks),
                   tuple(sand), commands, software, tuple(faults), expect)
     model = load_model(sc.spec)
+    _check_signals(model, doc.key_span("spec") if "spec" in doc else doc.span)
     health = [v.name for v in model.variables if v.kind is not None and v.kind.value == "HEALTH"]
     for node, span in [(expect.culprit, ex.key_span("culprit"))] + [(n, ex.key_span("idle_neutral"))
                                                                       for n in expect.idle_neutral]:
@@ -238,6 +239,20 @@ def parse_scenario(text: str, path: str) -> Scenario:
             raise _err("E654", f"{node!r} is not a HEALTH node of {model.name}", span,
                        f"did you mean {close[0]!r}?" if close else "health nodes: " + ", ".join(health))
     return sc
+
+
+def _check_signals(model, span) -> None:
+    """Refuse a spec the rover would never give evidence: one observing a signal the simulator does
+    not produce, or none at all (E657)."""
+    from iswhm_dsl.codegen.preprocess import plan_of
+    from iswhm_dsl.nxt_sim.rover.iswhm_task import PERIOD_SIGNALS, SAMPLE_SIGNALS
+
+    signals = plan_of(model).signals
+    unknown = [s for s in signals if s not in SAMPLE_SIGNALS + PERIOD_SIGNALS]
+    if unknown or not signals:
+        raise _err("E657", f"the rover simulator produces no signal {', '.join(unknown)} that {model.name} observes"
+                   if unknown else f"{model.name} has no evidence mappings: the simulator could enter no evidence",
+                   span, "replay a trace of its own signals instead (iswhm replay, docs/diagnosis-tests.md)")
 
 
 def load_scenario(path) -> Scenario:
