@@ -253,4 +253,11 @@ CODES: dict[str, str] = {
     "E708": "signal trace row with the wrong number of fields",
     "E709": "model without evidence mappings",
     "E710": "bad ISWHM period",
+    "E720": "case file is not valid YAML",
+    "E721": "unknown case key",
+    "E722": "missing case key, or not exactly one source of signals",
+    "E723": "bad case value",
+    "E724": "case names a node that is not a HEALTH node of its spec",
+    "E725": "case spec observes signals its rover scenario does not produce",
+    "E726": "case spec, trace or scenario file not found",
 }
