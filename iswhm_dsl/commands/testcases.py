@@ -19,6 +19,22 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    return run_case_files(args.cases, args.junit, args.json)
+
+
+def run_example_cases(specs_root) -> int:
+    """``iswhm demo``'s run of the EPS example's cases (specs/examples/eps/cases); 0 when they pass."""
+    from pathlib import Path
+
+    directory = Path(specs_root) / "examples" / "eps" / "cases"
+    if not directory.is_dir():
+        return 0
+    print("\nEPS example (specs/examples/eps): diagnosis cases")
+    return int(run_case_files([str(p) for p in sorted(directory.glob("*.yaml"))]) != 0)
+
+
+def run_case_files(paths, junit: str | None = None, as_json: bool = False) -> int:
+    """Load every case (any bad one: its errors, exit 2, nothing run), run them, report; the exit status."""
     import sys
 
     from iswhm_dsl.diagnosis import case_report
@@ -28,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
 
     cases, bad = [], []
-    for path in args.cases:
+    for path in paths:
         try:
             cases.append(load_case(path))
         except IswhmError as exc:
@@ -37,12 +53,12 @@ def run(args: argparse.Namespace) -> int:
         print("\n".join(e.format() for e in bad), file=sys.stderr)
         return 2
     results = [run_case(c) for c in cases]
-    if args.json:
+    if as_json:
         print(case_report.json_text(results), end="")
     else:
         for r in results:
             print(case_report.line(r))
         print(f"\n{sum(r.passed for r in results)}/{len(results)} cases passed")
-    if args.junit:
-        atomic_write(args.junit, case_report.junit_xml(results))
+    if junit:
+        atomic_write(junit, case_report.junit_xml(results))
     return 0 if all(r.passed for r in results) else 1
