@@ -82,6 +82,10 @@ def run(args: argparse.Namespace) -> int:
         print(f"ok  {path}: {model.name}: {summary(model)}")
     if not args.no_scenarios and (root / "scenarios").is_dir():
         failures += run_scenarios(root / "scenarios", args.target)
+    if not args.no_scenarios:
+        from iswhm_dsl.commands.testcases import run_example_cases
+
+        failures += run_example_cases(root)
     return 1 if failures else 0
 
 
