@@ -15,7 +15,7 @@ from iswhm_dsl import __version__
 from iswhm_dsl.errors import IswhmError
 
 COMMANDS = ("demo", "check", "show", "convert", "compile", "query", "stats", "verify", "tables",
-            "simulate", "schedule", "campaign", "replay", "testcases")
+            "simulate", "schedule", "campaign", "replay", "testcases", "model_campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:

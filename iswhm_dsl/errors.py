@@ -260,4 +260,8 @@ CODES: dict[str, str] = {
     "E724": "case names a node that is not a HEALTH node of its spec",
     "E725": "case spec observes signals its rover scenario does not produce",
     "E726": "case spec, trace or scenario file not found",
+    "E740": "bad --sample, --seed or --jobs",
+    "E741": "bad --faults",
+    "E742": "model without a faulty HEALTH state or without an observable node",
+    "E743": "a fault hypothesis the flight rules (nearly) never allow",
 }

@@ -1,0 +1,200 @@
+"""Model-based fault campaigns for any spec: inject faults into the network itself, sample what the
+sensors would show, diagnose, and count.
+
+Each sample ``i`` has its own generator, ``numpy.random.SeedSequence(seed, spawn_key=(i,))``, so a
+campaign is the same for a seed whatever the number of worker processes. It draws a hypothesis
+uniformly (nominal, every single fault = a HEALTH node in one of its non-ok states, and with
+``double`` every pair of faults on two different nodes), sets the HEALTH nodes accordingly (the
+rest ok, i.e. their first state), forward-samples every other node from its CPT in topological order
+(the CMD nodes from theirs: the command context), rejects and redraws a sample whose clamped nodes
+(flight rules) are not in their clamped state, observes every CMD and SENSOR node, and diagnoses
+with the float64 circuit: a HEALTH node with P(ok) below the threshold is diagnosed.
+"""
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from iswhm_dsl.errors import IswhmError
+from iswhm_dsl.model import Kind
+
+THRESHOLD = 0.5
+CHUNK = 256  # samples per task: fixed, so the batches (and their floats) do not depend on --jobs
+MAX_REDRAWS = 1000
+AMBIGUITY_SHARE = 0.1  # a fault whose samples diagnose another node this often joins its group
+
+
+@dataclass(frozen=True)
+class Hypothesis:
+    faults: tuple[tuple[int, int], ...]  # (health variable, faulty state) pairs; () = nominal
+    label: str
+
+
+def hypotheses(model, mode: str) -> list[Hypothesis]:
+    """Nominal, every single fault, and with ``double`` every pair on two different nodes."""
+    if mode not in ("single", "double"):
+        raise IswhmError.at("E741", f"--faults must be single or double, found {mode!r}")
+    singles = []
+    for v, var in enumerate(model.variables):
+        if var.kind is Kind.HEALTH:
+            for s in range(1, var.card):
+                singles.append(((v, s), var.name if var.card == 2 else f"{var.name}={var.states[s]}"))
+    if not singles:
+        raise IswhmError.at("E742", f"model {model.name!r} has no HEALTH node with a faulty state: nothing to inject")
+    out = [Hypothesis((), "nominal")] + [Hypothesis((f,), label) for f, label in singles]
+    if mode == "double":
+        out += [Hypothesis((a, b), f"{la}+{lb}") for (a, la), (b, lb) in itertools.combinations(singles, 2)
+                if a[0] != b[0]]
+    return out
+
+
+class Sampler:
+    """Forward sampling of one model with its HEALTH nodes set."""
+
+    def __init__(self, model):
+        self.model = model
+        self.order = [model.index(n) for n in model.topological_order()]
+        self.parents = [tuple(model.index(p) for p in v.parents) for v in model.variables]
+        self.cum = [np.cumsum(model.cpt_array(v.name), axis=-1) for v in model.variables]
+        self.health = {v for v, var in enumerate(model.variables) if var.kind is Kind.HEALTH}
+        self.clamped = [(v, var.state_index(var.clamp)) for v, var in enumerate(model.variables)
+                        if var.clamp is not None]
+        self.observable = [v for v, var in enumerate(model.variables) if var.kind in (Kind.CMD, Kind.SENSOR)]
+        if not self.observable:
+            raise IswhmError.at("E742", f"model {model.name!r} has no CMD or SENSOR node: nothing to observe")
+
+    def sample(self, rng, hyp: Hypothesis) -> tuple[np.ndarray, int]:
+        """Every variable's state for one draw under ``hyp``, and how many draws were rejected."""
+        fault = dict(hyp.faults)
+        x = np.zeros(len(self.model.variables), dtype=np.int64)
+        for redraw in range(MAX_REDRAWS):
+            for v in self.order:
+                if v in self.health:
+                    x[v] = fault.get(v, 0)
+                    continue
+                cum = self.cum[v][tuple(int(x[p]) for p in self.parents[v])]
+                x[v] = min(int(np.searchsorted(cum, rng.random() * cum[-1], side="right")), len(cum) - 1)
+            if all(x[v] == s for v, s in self.clamped):
+                return x, redraw
+        raise IswhmError.at("E743", f"{MAX_REDRAWS} draws under {hyp.label} all violate a flight rule: the "
+                            "hypothesis is (nearly) impossible under the model")
+
+
+@lru_cache(maxsize=4)
+def _prepared(spec: str):
+    from iswhm_dsl.infer.query import compile_model
+    from iswhm_dsl.loader import load
+
+    model = load(spec)
+    return model, compile_model(model), Sampler(model)
+
+
+def run_chunk(spec: str, seed: int, mode: str, start: int, stop: int, threshold: float = THRESHOLD):
+    """Samples ``start .. stop - 1``: (hypothesis index, P(ok) per health node, redraws) each."""
+    model, compiled, sampler = _prepared(spec)
+    hyps = hypotheses(model, mode)
+    health = [v.name for v in model.of_kind(Kind.HEALTH)]
+    draws, obs, redraws = [], [], []
+    for i in range(start, stop):
+        rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(i,)))
+        h = int(rng.integers(len(hyps)))
+        x, r = sampler.sample(rng, hyps[h])
+        row = np.full(len(model.variables), -1, dtype=np.int64)
+        row[sampler.observable] = x[sampler.observable]
+        draws.append(h)
+        obs.append(row)
+        redraws.append(r)
+    batch = compiled.query_batch(np.array(obs, dtype=np.int64).reshape(len(obs), len(model.variables)),
+                                 backend="numpy")
+    p_ok = np.stack([batch.posteriors(n)[:, 0] for n in health], axis=1)
+    return [(draws[k], tuple(float(p) for p in p_ok[k]), redraws[k]) for k in range(len(draws))]
+
+
+def chunks(n: int) -> list[tuple[int, int]]:
+    return [(a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)]
+
+
+def run_samples(spec: str, n: int, seed: int, mode: str, jobs: int = 1) -> list:
+    """Every sample's (hypothesis index, P(ok) per health node, redraws), in sample order."""
+    if not 1 <= n <= 10_000_000:
+        raise IswhmError.at("E740", f"--sample must be from 1 to 10000000, found {n}")
+    if seed < 0 or jobs < 1:
+        raise IswhmError.at("E740", f"--seed must be >= 0 and --jobs >= 1, found {seed} and {jobs}")
+    parts = chunks(n)
+    if jobs == 1 or len(parts) == 1:
+        results = [run_chunk(spec, seed, mode, a, b) for a, b in parts]
+    else:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(max_workers=min(jobs, len(parts))) as pool:
+            results = list(pool.map(run_chunk, *zip(*[(spec, seed, mode, a, b) for a, b in parts])))
+    return [s for part in results for s in part]
+
+
+def score(model, mode: str, samples, threshold: float = THRESHOLD) -> dict:
+    """Per health node: detection, isolation and false-alarm rates; the confusion of injected
+    hypothesis against diagnosed set; ambiguity groups of single faults."""
+    hyps = hypotheses(model, mode)
+    health = [v.name for v in model.of_kind(Kind.HEALTH)]
+    idx = {model.index(n): k for k, n in enumerate(health)}
+    per = {n: {"faulted": 0, "detected": 0, "isolated": 0, "healthy": 0, "false_alarms": 0} for n in health}
+    confusion: dict[str, dict[str, int]] = {}
+    taken: dict[str, dict[str, int]] = {}
+    for h, p_ok, _ in samples:
+        hyp = hyps[h]
+        faulted = {health[idx[v]] for v, _ in hyp.faults}
+        diagnosed = [n for n, p in zip(health, p_ok) if p < threshold]
+        for n in health:
+            d = per[n]
+            if n in faulted:
+                d["faulted"] += 1
+                d["detected"] += n in diagnosed
+                d["isolated"] += set(diagnosed) == faulted
+            else:
+                d["healthy"] += 1
+                d["false_alarms"] += n in diagnosed
+        col = "+".join(diagnosed) or "none"
+        row = confusion.setdefault(hyp.label, {})
+        row[col] = row.get(col, 0) + 1
+        if len(hyp.faults) == 1:
+            t = taken.setdefault(hyp.label, {})
+            for n in diagnosed:
+                t[n] = t.get(n, 0) + 1
+
+    def rate(a: int, b: int):
+        return a / b if b else None
+
+    nodes = {n: {"faulted": d["faulted"], "healthy": d["healthy"], "detection_rate": rate(d["detected"], d["faulted"]),
+                 "isolation_rate": rate(d["isolated"], d["faulted"]),
+                 "false_alarm_rate": rate(d["false_alarms"], d["healthy"])} for n, d in per.items()}
+    return {"model": model.name, "faults": mode, "threshold": threshold, "samples": len(samples),
+            "redraws": sum(r for _, _, r in samples), "per_node": nodes,
+            "confusion": {k: dict(sorted(v.items())) for k, v in sorted(confusion.items())},
+            "ambiguity_groups": ambiguity_groups(hyps, health, confusion, taken)}
+
+
+def ambiguity_groups(hyps, health, confusion, taken) -> list[list[str]]:
+    """Connected groups of health nodes where a single fault of one has another diagnosed (too) in at
+    least AMBIGUITY_SHARE of its samples, each group in model order."""
+    node_of = {h.label: h.label.split("=")[0] for h in hyps if len(h.faults) == 1}
+    parent = {n: n for n in health}
+
+    def find(n):
+        while parent[n] != n:
+            parent[n] = parent[parent[n]]
+            n = parent[n]
+        return n
+
+    for label, counts in taken.items():
+        total = sum(confusion[label].values())
+        for other, c in counts.items():
+            if other != node_of[label] and c >= math.ceil(AMBIGUITY_SHARE * total):
+                parent[find(other)] = find(node_of[label])
+    groups: dict[str, list[str]] = {}
+    for n in health:
+        groups.setdefault(find(n), []).append(n)
+    return [g for g in groups.values() if len(g) > 1]
