@@ -258,7 +258,6 @@ CODES: dict[str, str] = {
     "E722": "missing case key, or not exactly one source of signals",
     "E723": "bad case value",
     "E724": "case names a node that is not a HEALTH node of its spec",
-    "E725": "case spec observes signals its rover scenario does not produce",
     "E726": "case spec, trace or scenario file not found",
     "E740": "bad --sample, --seed or --jobs",
     "E741": "bad --faults",

@@ -18,7 +18,8 @@ Schema (docs/diagnosis-tests.md)::
       healthy: [{from_ms: 0, to_ms: 19000}]     # every node must stay at or above threshold there
       tolerate: [{nodes: [Health_SW], until_ms: 4300, above: 0.4}]   # dips allowed before until_ms
 
-Every problem is a located error E720-E729 pointing at the key.
+Every problem is a located error E720-E726 pointing at the key (E657 for a spec the rover
+simulator cannot feed).
 """
 from __future__ import annotations
 
@@ -199,11 +200,11 @@ def parse_case(text: str, path: str) -> Case:
     scenario = _file(doc, "scenario", base)
     spec = _file(doc, "spec", base)
     if scenario is not None:
-        from iswhm_dsl.nxt_sim.rover.scenario import load_scenario
+        from iswhm_dsl.nxt_sim.rover.scenario import check_rover_signals, load_model, load_scenario
 
         scenario_spec = load_scenario(scenario).spec
         if spec is not None and spec != scenario_spec:
-            _rover_signals_cover(spec, doc.key_span("spec"))
+            check_rover_signals(load_model(spec), doc.key_span("spec"))
         spec = spec or scenario_spec
     _check_nodes(spec, mentions)
     case = Case(_text(g("case"), "case") if "case" in doc else Path(path).stem, path,
@@ -213,21 +214,6 @@ def parse_case(text: str, path: str) -> Case:
                 _num(g("seed"), "seed", 0, 2**63 - 1, True) if "seed" in doc else None,
                 expect, doc.span)
     return case
-
-
-def _rover_signals_cover(spec: str, span: Span) -> None:
-    """A spec run on the rover simulator must observe only signals the simulator produces (E725)."""
-    from iswhm_dsl.codegen.preprocess import plan_of
-    from iswhm_dsl.nxt_sim.rover.iswhm_task import PERIOD_SIGNALS, SAMPLE_SIGNALS
-    from iswhm_dsl.nxt_sim.rover.scenario import load_model
-
-    model = load_model(spec)
-    signals = plan_of(model).signals
-    unknown = [s for s in signals if s not in SAMPLE_SIGNALS + PERIOD_SIGNALS]
-    if unknown or not signals:
-        raise _err("E725", f"{model.name} observes signal(s) the rover simulator does not produce: "
-                   + ", ".join(unknown) if unknown else f"{model.name} has no evidence mappings", span,
-                   "give the case a 'trace:' of the model's own signals instead")
 
 
 def _check_nodes(spec: str, mentions: list) -> None:

@@ -127,7 +127,7 @@ def test_foreign_spec_on_a_rover_scenario_is_refused(tmp_path, capsys):
     (tmp_path / "case.yaml").write_text(case)
     assert main(["test", str(tmp_path / "case.yaml")]) == 2
     err = capsys.readouterr().err
-    assert "case.yaml:1:1: error[E725]" in err and "a_mv" in err
+    assert "case.yaml:1:1: error[E657]" in err and "a_mv" in err
 
 
 def test_rover_case_files_are_generated_from_the_scenarios():

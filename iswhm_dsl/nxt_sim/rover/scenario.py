@@ -230,7 +230,7 @@ def parse_scenario(text: str, path: str) -> Scenario:
                   file_of("oil", DEFAULT_OIL), int(seed), float(duration), float(obstacle), tuple(rocks),
                   tuple(sand), commands, software, tuple(faults), expect)
     model = load_model(sc.spec)
-    _check_signals(model, doc.key_span("spec") if "spec" in doc else doc.span)
+    check_rover_signals(model, doc.key_span("spec") if "spec" in doc else doc.span)
     health = [v.name for v in model.variables if v.kind is not None and v.kind.value == "HEALTH"]
     for node, span in [(expect.culprit, ex.key_span("culprit"))] + [(n, ex.key_span("idle_neutral"))
                                                                       for n in expect.idle_neutral]:
@@ -241,7 +241,7 @@ def parse_scenario(text: str, path: str) -> Scenario:
     return sc
 
 
-def _check_signals(model, span) -> None:
+def check_rover_signals(model, span) -> None:
     """Refuse a spec the rover would never give evidence: one observing a signal the simulator does
     not produce, or none at all (E657)."""
     from iswhm_dsl.codegen.preprocess import plan_of
