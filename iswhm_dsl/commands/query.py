@@ -1,5 +1,6 @@
 """``iswhm query SPEC -e Var=state ... [--mpe] [--json] [--backend B]``: posteriors of every variable.
 
+``-e VAR=[l1,...,lk]`` gives soft (virtual) evidence: a likelihood per state of VAR.
 ``--json`` prints exactly ``{"evidence_probability": p, "posteriors": {var: {state: p}}, "mpe": ...}``
 (variables and states in model order; ``mpe`` is null without ``--mpe``). The table groups variables
 by kind, HEALTH first; an observed variable shows its retracted posterior P(x | e - X), which is what
@@ -54,18 +55,29 @@ def checked_circuit(model, spec: str, path: str):
     return None
 
 
-def parse_evidence(items: list[str]) -> dict[str, str]:
+def parse_evidence(items: list[str]) -> dict[str, str | list[float]]:
+    """``VAR=STATE`` observations, and ``VAR=[l1,...,lk]`` soft evidence (a likelihood per state)."""
     from iswhm_dsl.errors import IswhmError
 
-    out: dict[str, str] = {}
+    out: dict[str, str | list[float]] = {}
     for item in items:
         name, sep, state = item.partition("=")
         name, state = name.strip(), state.strip()
         if not sep or not name or not state:
-            raise IswhmError.at("E457", f"evidence {item!r} is not VAR=STATE", hint="e.g. -e SE=er")
-        if out.get(name, state) != state:
-            raise IswhmError.at("E459", f"{name!r} is observed twice, as {out[name]!r} and {state!r}")
-        out[name] = state
+            raise IswhmError.at("E457", f"evidence {item!r} is not VAR=STATE or VAR=[l1,...,lk]",
+                                hint="e.g. -e SE=er or -e 'SE=[0.9,0.1]'")
+        value: str | list[float] = state
+        if state.startswith("["):
+            try:
+                if not state.endswith("]"):
+                    raise ValueError(state)
+                value = [float(x) for x in state[1:-1].split(",")]
+            except ValueError:
+                raise IswhmError.at("E457", f"soft evidence {item!r} is not VAR=[l1,...,lk] (numbers)",
+                                    hint="e.g. -e 'SE=[0.9,0.1]', one likelihood per state") from None
+        if out.get(name, value) != value:
+            raise IswhmError.at("E459", f"{name!r} is observed twice, as {out[name]!r} and {value!r}")
+        out[name] = value
     return out
 
 

@@ -207,11 +207,21 @@ class CompiledModel:
               clamp: bool = True) -> QueryResult:
         """P(e), all posteriors and retracted marginals (and the MPE) for one evidence set.
 
+        A value that is a list of numbers is soft evidence: one likelihood per state
+        (:mod:`iswhm_dsl.infer.soft_evidence`; numpy back end, no MPE, E460 otherwise).
         Raises E450/E451/E452 for bad evidence and E453 when P(e) = 0.
         """
-        obs = self.observed_vector(evidence, clamp)
-        used = self.backend_for(backend)
-        if used == "c":
+        soft = {k: v for k, v in evidence.items() if isinstance(v, (list, tuple))} if isinstance(
+            evidence, Mapping) else {}
+        obs = self.observed_vector({k: v for k, v in evidence.items() if k not in soft} if soft else evidence, clamp)
+        used = "numpy" if soft and backend == "auto" else self.backend_for(backend)
+        if soft:
+            from iswhm_dsl.infer.soft_evidence import evaluate_soft, likelihoods
+
+            if used == "c" or mpe:
+                raise IswhmError.at("E460", "soft evidence needs the numpy back end and no MPE")
+            f, lam, dl = evaluate_soft(self.plan, obs, likelihoods(self.model, soft, obs))
+        elif used == "c":
             f, lam, dl = self._kernel(self.circuit, self.plan).query(obs)
         else:
             from iswhm_dsl.infer.levels import evaluate
