@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import difflib
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 from iswhm_dsl.errors import IswhmError, Span
@@ -77,7 +77,6 @@ class Case:
     period_ms: float
     seed: int | None
     expect: Expectation
-    span: Span | None = field(default=None, compare=False)
 
 
 def _err(code: str, msg: str, span: Span | None, hint: str = "") -> IswhmError:
@@ -212,7 +211,7 @@ def parse_case(text: str, path: str) -> Case:
                 spec, _file(doc, "trace", base), scenario, target,
                 _num(g("period_ms"), "period_ms", 1, 3.6e6) if "period_ms" in doc else 500.0,
                 _num(g("seed"), "seed", 0, 2**63 - 1, True) if "seed" in doc else None,
-                expect, doc.span)
+                expect)
     return case
 
 

@@ -25,7 +25,7 @@ def line(r) -> str:
 
 def as_json(r) -> dict:
     ex = r.case.expect
-    return {"case": r.case.name, "path": r.case.path, "passed": r.passed, "spec": r.case.spec,
+    return {"case": r.case.name, "description": r.case.description, "path": r.case.path, "passed": r.passed, "spec": r.case.spec,
             "source": r.case.trace or r.case.scenario, "target": r.case.target, "cycles": r.cycles,
             "period_ms": r.period_ms, "engine": r.engine, "culprits": list(ex.culprits), "onset_ms": ex.onset_ms,
             "deadline_ms": r.deadline_ms, "threshold": ex.threshold, "latency_ms": r.latencies,

@@ -6,8 +6,11 @@ and the evidence states, not the integer signals the ISWHM task pushes into the 
 be replayed bit for bit. :class:`RecordingTask` is the ISWHM task noting every value it pushes: the
 sensor readings at their own times, the per-run software and command signals at the time of the
 newest reading of that run, which is where a replay at the same period pushes them again.
+``python -m iswhm_dsl.diagnosis.rover_signals SCENARIO OUT.csv [--target T]`` writes one run's.
 """
 from __future__ import annotations
+
+import sys
 
 from iswhm_dsl.diagnosis.trace import trace_csv
 from iswhm_dsl.nxt_sim.rover.iswhm_task import SAMPLE_SIGNALS, IswhmTask, sample_signals
@@ -51,3 +54,31 @@ def signals_csv(task: RecordingTask) -> str:
     signals = tuple(s for s in SAMPLE_SIGNALS if s in task.pre.signal_index) + tuple(
         s for s in task.plan.signals if s not in SAMPLE_SIGNALS)
     return trace_csv(signals, signal_rows(task))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one scenario and write its signal trace (exit 2 with a located error for bad input)."""
+    import argparse
+
+    from iswhm_dsl.errors import IswhmError
+    from iswhm_dsl.io import atomic_write
+    from iswhm_dsl.nxt_sim.rover.scenario import load_scenario, simulate
+
+    p = argparse.ArgumentParser(prog="python -m iswhm_dsl.diagnosis.rover_signals",
+                                description="write the ISWHM signals of one rover scenario run as a signal trace")
+    p.add_argument("scenario")
+    p.add_argument("output")
+    p.add_argument("--target", default="bfp32", choices=("bfp32", "q31", "q15", "float32"))
+    args = p.parse_args(argv)
+    try:
+        run = simulate(load_scenario(args.scenario), target=args.target, trace=False, task_type=RecordingTask)
+        atomic_write(args.output, signals_csv(run.task))
+    except IswhmError as exc:
+        print(exc.format(), file=sys.stderr)
+        return 2
+    print(f"wrote {args.output}: {len(run.task.pushed)} signal values, {len(run.task.records)} ISWHM runs")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -128,3 +128,16 @@ def test_slow_signals_leave_cells_empty(tmp_path):
     assert [r.t_ms for r in rep.records] == [500, 1000]
     assert [r.values["C"] for r in rep.records] == [100, 500]  # avg of (100), then of (100, 900)
     assert [r.evidence for r in rep.records] == [{"S": "hi", "C": "lo"}, {"S": "lo", "C": "hi"}]
+
+
+def test_rover_signals_module_writes_a_replayable_trace(tmp_path, capsys):
+    from iswhm_dsl.diagnosis.rover_signals import main as record
+
+    out = tmp_path / "signals.csv"
+    assert record([str(SCENARIOS / "right_motor_blocked.yaml"), str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    assert main(["replay", str(load_scenario(SCENARIOS / "right_motor_blocked.yaml").spec), str(out), "-o",
+                 str(tmp_path / "r")]) == 0
+    assert "R_motor.health" in capsys.readouterr().out
+    assert record([str(tmp_path / "missing.yaml"), str(out)]) == 2
+    assert "error[E001]" in capsys.readouterr().err
