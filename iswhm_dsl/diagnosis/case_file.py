@@ -163,7 +163,8 @@ def _expectation(ex: DMap, mentions: list) -> Expectation:
         for key in ("nodes", "until_ms", "above"):
             if key not in t:
                 raise _err("E722", f"a tolerance needs {key!r}", t.span)
-        tolerate.append(Tolerance(_names(t.items["nodes"], "nodes", mentions), _num(t.items["until_ms"], "until_ms", 0, MAX_MS),
+        tolerate.append(Tolerance(_names(t.items["nodes"], "nodes", mentions),
+                                  _num(t.items["until_ms"], "until_ms", 0, MAX_MS),
                                   _num(t.items["above"], "above", 0, 1)))
     return Expectation(culprits, onset, within, threshold, tuple(healthy), tuple(tolerate))
 
@@ -206,13 +207,17 @@ def parse_case(text: str, path: str) -> Case:
             check_rover_signals(load_model(spec), doc.key_span("spec"))
         spec = spec or scenario_spec
     _check_nodes(spec, mentions)
-    case = Case(_text(g("case"), "case") if "case" in doc else Path(path).stem, path,
-                _text(g("description"), "description") if "description" in doc else "",
-                spec, _file(doc, "trace", base), scenario, target,
-                _num(g("period_ms"), "period_ms", 1, 3.6e6) if "period_ms" in doc else 500.0,
-                _num(g("seed"), "seed", 0, 2**63 - 1, True) if "seed" in doc else None,
-                expect)
-    return case
+    trace = _file(doc, "trace", base)
+    if trace is not None:  # a trace the spec cannot use is a bad case, found before any case runs
+        from iswhm_dsl.diagnosis.replay import needed_signals
+        from iswhm_dsl.diagnosis.trace import load_trace
+        from iswhm_dsl.nxt_sim.rover.scenario import load_model
+
+        load_trace(trace, needed_signals(load_model(spec)))
+    return Case(_text(g("case"), "case") if "case" in doc else Path(path).stem, path,
+                _text(g("description"), "description") if "description" in doc else "", spec, trace, scenario,
+                target, _num(g("period_ms"), "period_ms", 1, 3.6e6) if "period_ms" in doc else 500.0,
+                _num(g("seed"), "seed", 0, 2**63 - 1, True) if "seed" in doc else None, expect)
 
 
 def _check_nodes(spec: str, mentions: list) -> None:

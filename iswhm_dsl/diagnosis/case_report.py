@@ -16,8 +16,8 @@ def line(r) -> str:
     alarms = f"first false alarm {alarm[0]}@{alarm[1]:g} ms (P(ok) {alarm[2]:.3f})" if alarm else "no false alarm"
     text = f"{'PASS' if r.passed else 'FAIL'} {r.case.name}: {found}; {alarms} ({r.cycles} cycles, {r.engine})"
     if ex.culprits and not r.passed:
-        text += "\n  expected " + ", ".join(ex.culprits) + f" below {ex.threshold:g} within {r.deadline_ms - ex.onset_ms:g}" \
-                f" ms of the onset at {ex.onset_ms:g} ms"
+        text += (f"\n  expected {', '.join(ex.culprits)} below {ex.threshold:g} within "
+                 f"{r.deadline_ms - ex.onset_ms:g} ms of the onset at {ex.onset_ms:g} ms")
     for m in r.messages:
         text += f"\n  {m}"
     return text
@@ -25,8 +25,8 @@ def line(r) -> str:
 
 def as_json(r) -> dict:
     ex = r.case.expect
-    return {"case": r.case.name, "description": r.case.description, "path": r.case.path, "passed": r.passed, "spec": r.case.spec,
-            "source": r.case.trace or r.case.scenario, "target": r.case.target, "cycles": r.cycles,
+    return {"case": r.case.name, "description": r.case.description, "path": r.case.path, "passed": r.passed,
+            "spec": r.case.spec, "source": r.case.trace or r.case.scenario, "target": r.case.target, "cycles": r.cycles,
             "period_ms": r.period_ms, "engine": r.engine, "culprits": list(ex.culprits), "onset_ms": ex.onset_ms,
             "deadline_ms": r.deadline_ms, "threshold": ex.threshold, "latency_ms": r.latencies,
             "first_false_alarm": None if r.first_false_alarm is None else dict(

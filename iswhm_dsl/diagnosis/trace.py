@@ -126,6 +126,7 @@ def trace_csv(signals: tuple[str, ...], rows) -> str:
     """A trace file from ``rows`` of (t_ms, {signal: value}) (a missing signal is an empty cell)."""
     lines = [",".join((TIME,) + tuple(signals))]
     for t, values in rows:
-        cells = [str(int(t)) if t == int(t) else repr(float(t))] + [str(values[s]) if s in values else "" for s in signals]
+        cells = [str(int(t)) if t == int(t) else repr(float(t))]
+        cells += [str(values[s]) if s in values else "" for s in signals]
         lines.append(",".join(cells))
     return "\n".join(lines) + "\n"

@@ -41,7 +41,8 @@ def likelihoods(model, soft: Mapping[str, Sequence], observed: np.ndarray) -> di
     return out
 
 
-def evaluate_soft(plan, observed: np.ndarray, weights: Mapping[int, np.ndarray]) -> tuple[float, np.ndarray, np.ndarray]:
+def evaluate_soft(plan, observed: np.ndarray,
+                  weights: Mapping[int, np.ndarray]) -> tuple[float, np.ndarray, np.ndarray]:
     """As :func:`iswhm_dsl.infer.levels.evaluate`, with the indicators of the ``weights``' variables
     set to their likelihoods."""
     from iswhm_dsl.infer.levels import downward, set_indicators, upward
