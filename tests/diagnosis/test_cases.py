@@ -160,9 +160,11 @@ def test_rover_cases_score_as_the_scenarios(name):
 
 
 def test_iswhm_test_runs_rover_cases(tmp_path, capsys):
-    cases = [str(ROVER_CASES / "spurious_touch.yaml"), str(ROVER_CASES / "nominal.yaml")]
+    cases = sorted(str(p) for p in ROVER_CASES.glob("*.yaml"))
     assert main(["test", *cases, "--junit", str(tmp_path / "j.xml")]) == 0
     out = capsys.readouterr().out
     assert "PASS spurious_touch: Health_SW detected after 501 ms" in out and "PASS nominal" in out
+    assert f"{len(cases)}/{len(cases)} cases passed" in out
     suite = ET.parse(tmp_path / "j.xml").getroot()
-    assert [tc.get("name") for tc in suite.iter("testcase")] == ["spurious_touch", "nominal"]
+    assert [tc.get("name") for tc in suite.iter("testcase")] == [p.stem for p in scenario_files(SCENARIOS)]
+    assert suite.get("failures") == "0"
