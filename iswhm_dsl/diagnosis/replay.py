@@ -13,7 +13,7 @@ import math
 from dataclasses import dataclass
 
 from iswhm_dsl.codegen.preprocess import plan_of
-from iswhm_dsl.errors import IswhmError
+from iswhm_dsl.errors import IswhmError, Span
 from iswhm_dsl.model import Kind
 from iswhm_dsl.nxt_sim.rover.iswhm_task import IswhmTask, RunRecord
 
@@ -40,7 +40,8 @@ def needed_signals(model) -> tuple[str, ...]:
     signals = plan_of(model).signals
     if not signals:
         raise IswhmError.at("E709", f"model {model.name!r} has no evidence mappings: no signal would ever enter "
-                            "it", None, "give its SENSOR/CMD variables 'evidence:' (docs/spec-format.md)")
+                            "it", Span(model.source) if model.source else None,
+                            "give its SENSOR/CMD variables 'evidence:' (docs/spec-format.md)")
     return signals
 
 
