@@ -93,6 +93,7 @@ def warning(code: str, message: str, span: Span | None = None, hint: str = "") -
 #   E0xx files and I/O         E1xx spec syntax (YAML, Lark)   E15x modules/imports/params
 #   E17x flight rules          E2xx model invariants           E3xx foreign formats (BIF, .net, XMLBIF, UAI)
 #   E4xx circuits/compile      E5xx runtime tables            E6xx simulator/OIL/scenarios
+#   E7xx diagnosis tests (traces, case files, model campaigns)
 #   ISWxxx verifier findings (see iswhm_dsl/verify)
 CODES: dict[str, str] = {
     "E001": "file not found or unreadable",
@@ -186,6 +187,7 @@ CODES: dict[str, str] = {
     "E457": "-e is not VAR=STATE",
     "E458": "MPE backtracking failed",
     "E459": "the same variable observed twice with different states",
+    "E460": "bad soft evidence (numbers per state), or soft evidence with the C back end or MPE",
     "E500": "inconsistent runtime tables (names the row)",
     "E501": "circuit unusable for tables (MAX nodes, root not last, indicators not one per state)",
     "E502": "table values do not fit 32 bits",
@@ -233,6 +235,7 @@ CODES: dict[str, str] = {
     "E653": "bad scenario value",
     "E654": "unknown culprit, or a culprit with no fault or onset",
     "E656": "scenario spec or OIL file not found",
+    "E657": "scenario spec observes signals the rover simulator does not produce, or none",
     "E670": "--dask without dask.distributed installed (pip install 'iswhm[dask]')",
     "E671": "Dask scheduler unreachable, or the local cluster cannot start",
     "E672": "bad --mix or --noise",
@@ -240,4 +243,25 @@ CODES: dict[str, str] = {
     "E674": "a local campaign worker process died (its runs are named)",
     "E675": "bad --runs, --seed, --jobs or --horizon-periods",
     "E676": "campaign -o FILE cannot be written",
+    "E700": "signal trace empty",
+    "E701": "signal trace without a t_ms column",
+    "E702": "signal trace column unknown or repeated",
+    "E703": "signal trace lacks a signal the spec observes",
+    "E704": "signal trace time goes backwards",
+    "E705": "signal trace cell not a finite number",
+    "E706": "signal trace value not an int32 whole number",
+    "E707": "signal trace signal without a sample",
+    "E708": "signal trace row with the wrong number of fields",
+    "E709": "model without evidence mappings",
+    "E710": "bad ISWHM period",
+    "E720": "case file is not valid YAML",
+    "E721": "unknown case key",
+    "E722": "missing case key, or not exactly one source of signals",
+    "E723": "bad case value",
+    "E724": "case names a node that is not a HEALTH node of its spec",
+    "E726": "case spec, trace or scenario file not found",
+    "E740": "bad --sample, --seed or --jobs",
+    "E741": "bad --faults",
+    "E742": "model without a faulty HEALTH state or without an observable node",
+    "E743": "a fault hypothesis the flight rules (nearly) never allow",
 }

@@ -230,6 +230,7 @@ def parse_scenario(text: str, path: str) -> Scenario:
                   file_of("oil", DEFAULT_OIL), int(seed), float(duration), float(obstacle), tuple(rocks),
                   tuple(sand), commands, software, tuple(faults), expect)
     model = load_model(sc.spec)
+    check_rover_signals(model, doc.key_span("spec") if "spec" in doc else doc.span)
     health = [v.name for v in model.variables if v.kind is not None and v.kind.value == "HEALTH"]
     for node, span in [(expect.culprit, ex.key_span("culprit"))] + [(n, ex.key_span("idle_neutral"))
                                                                       for n in expect.idle_neutral]:
@@ -238,6 +239,20 @@ def parse_scenario(text: str, path: str) -> Scenario:
             raise _err("E654", f"{node!r} is not a HEALTH node of {model.name}", span,
                        f"did you mean {close[0]!r}?" if close else "health nodes: " + ", ".join(health))
     return sc
+
+
+def check_rover_signals(model, span) -> None:
+    """Refuse a spec the rover would never give evidence: one observing a signal the simulator does
+    not produce, or none at all (E657)."""
+    from iswhm_dsl.codegen.preprocess import plan_of
+    from iswhm_dsl.nxt_sim.rover.iswhm_task import PERIOD_SIGNALS, SAMPLE_SIGNALS
+
+    signals = plan_of(model).signals
+    unknown = [s for s in signals if s not in SAMPLE_SIGNALS + PERIOD_SIGNALS]
+    if unknown or not signals:
+        raise _err("E657", f"the rover simulator produces no signal {', '.join(unknown)} that {model.name} observes"
+                   if unknown else f"{model.name} has no evidence mappings: the simulator could enter no evidence",
+                   span, "replay a trace of its own signals instead (iswhm replay, docs/diagnosis-tests.md)")
 
 
 def load_scenario(path) -> Scenario:
@@ -314,9 +329,9 @@ NOISE_PARAMS = ("sonar_noise_cm", "acc_noise", "battery_noise_mv")
 
 
 def simulate(scenario: Scenario, seed: int | None = None, target: str = "bfp32", trace: bool = True,
-             noise: float = 1.0) -> Run:
+             noise: float = 1.0, task_type=None) -> Run:
     """Build the world of ``scenario`` (with ``seed`` if given, and the plant's sensor noise scaled
-    by ``noise``), run it, and score it."""
+    by ``noise``), run it with an ISWHM task of ``task_type`` (default IswhmTask), and score it."""
     from iswhm_dsl.nxt_sim.osek import oil as oil_mod
     from iswhm_dsl.nxt_sim.rover.faults import FaultSet
     from iswhm_dsl.nxt_sim.rover.iswhm_task import IswhmTask
@@ -330,7 +345,7 @@ def simulate(scenario: Scenario, seed: int | None = None, target: str = "bfp32",
     mtime = os.path.getmtime(scenario.spec)
     model = _load_model(scenario.spec, mtime)
     circuit = _compiled(scenario.spec, mtime)
-    task = IswhmTask(model, circuit, target=target, commands=scenario.commands,
+    task = (task_type or IswhmTask)(model, circuit, target=target, commands=scenario.commands,
                      floor_raw=_floor(scenario.spec, mtime, target))
     config = oil_mod.load(scenario.oil)
     defaults = RoverParams()
