@@ -53,7 +53,12 @@ from typing import Callable
 from z3 import (And, BitVec, BitVecVal, BVMulNoOverflow, Context, Extract, If, Implies, Int, LShR, Not, Real,
                 RealVal, Solver, ULE, ULT, ZeroExt, sat, unsat)
 
-DEFAULT_TIMEOUT_MS = 20_000
+# The solver's budget is z3's resource limit, a count of its internal steps: the same lemma gets the
+# same answer on an idle laptop and on a loaded CI machine (a wall-clock timeout alone made the
+# slowest lemma, bfp-div at ~13M steps, "unknown" whenever the machine was busy). The timeout is
+# only a wall-clock ceiling far above what the budget allows.
+DEFAULT_RLIMIT = 200_000_000
+DEFAULT_TIMEOUT_MS = 900_000
 
 
 @dataclass(frozen=True)
@@ -82,6 +87,7 @@ def prove(name: str, statement: str, build: Callable[[Context], object],
     claim = build(ctx)
     s = Solver(ctx=ctx)
     s.set("timeout", int(timeout_ms))
+    s.set("rlimit", DEFAULT_RLIMIT)
     s.add(Not(claim))
     t0 = time.perf_counter()
     answer = s.check()
