@@ -261,29 +261,27 @@ def test_mutated_files_raise_only_iswhm_errors():
                 pass
 
 
-def test_decimal_digits_option_writes_ratios_as_rounded_decimals_that_pgmpy_reads():
+def test_ratios_are_written_as_float_decimals_peers_read_with_the_exact_value_in_iswhm_exact():
+    """The export contract: every cell is the shortest decimal of its float (what pgmpy and pyAgrum
+    read), a cell whose decimal is not its exact value (1/3) is listed in ``iswhm_exact``, and iswhm
+    reads its own file back exactly. ``decimal_digits`` still rounds to that many digits instead."""
     from pgmpy.readwrite import BIFReader
 
     model = _kinds_model()
-    exact = bif.write(model)
-    assert "1/3, 2/3" in exact
-    text = bif.write(model, decimal_digits=17)
-    assert "0.33333333333333333, 0.66666666666666667" in text
-    again = bif.parse(text, "d.bif").check()  # rounded, so only close to the model now
-    assert all(w.code == "W211" for w in again.warnings)
-    assert abs(again["Cmd"].cpt[0][0] - F(1, 3)) < F(1, 10**16)
-    assert [v.name for v, w in zip(again, model) if v != w] == ["Cmd"]
-    # pgmpy reads the rounded form of a real spec with kinds, instances and descriptions
-    from oracles.networks import ROOT
-
-    rover = ROOT / "specs" / "rover" / "rover.yaml"
-    if not rover.exists():
-        pytest.skip("the rover spec is not in this checkout")
-    model = loader.load(rover)
-    text = bif.write(model, decimal_digits=17)
+    text = bif.write(model)
+    assert "1/3, 2/3" not in text
+    assert "table 0.3333333333333333, 0.6666666666666666;" in text  # repr(float(1/3)), not p/q
+    assert 'property iswhm_exact = "0:0:1/3 0:1:2/3";' in text
+    again = bif.parse(text, "e.bif").check()
+    assert again == model and again["Cmd"].cpt == ((F(1, 3), F(2, 3)),)  # exact, not merely close
+    assert not again.warnings
+    # pgmpy reads the decimals: the float of every cell, to the last bit
     reference = BIFReader(string=text).get_model()
-    for var in model:
-        cpd = reference.get_cpds(var.name)
-        assert list(cpd.variables[1:]) == list(var.parents)
-        got = [float(x) for row in var.cpt for x in row]
-        assert got == pytest.approx(cpd.get_values().T.ravel().tolist(), abs=1e-15, rel=0)
+    assert reference.get_cpds("Cmd").get_values().ravel().tolist() == [1 / 3, 2 / 3]
+    # the old option: rounded decimals without iswhm_exact, read back close (rows renormalised)
+    rounded = bif.write(model, decimal_digits=17)
+    assert "0.33333333333333333, 0.66666666666666667" in rounded and "iswhm_exact" not in rounded
+    close = bif.parse(rounded, "d.bif").check()
+    assert all(w.code == "W211" for w in close.warnings)
+    assert abs(close["Cmd"].cpt[0][0] - F(1, 3)) < F(1, 10**16)
+    assert [v.name for v, w in zip(close, model) if v != w] == ["Cmd"]
