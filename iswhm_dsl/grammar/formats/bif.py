@@ -17,6 +17,7 @@ from fractions import Fraction
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError
 from iswhm_dsl.grammar.formats import _common as c
+from iswhm_dsl.grammar.formats import _peer
 from iswhm_dsl.grammar.formats._tokens import compile_lexer, string_value, tokens
 from iswhm_dsl.model import Model, Variable
 
@@ -162,7 +163,7 @@ class _Parser:
                 self.advance()
                 key, eq, value = self.raw_until_semicolon(start, text).strip().partition("=")
                 if eq and key.strip().lower().startswith("iswhm_"):
-                    c.apply_network_meta(self.net_meta, key, c.unquote(value, pspan, SYNTAX), pspan, SYNTAX)
+                    _peer.apply_network_meta(self.net_meta, key, c.unquote(value, pspan, SYNTAX), pspan, SYNTAX)
             else:
                 raise self.fail("expected 'property' or '}' in the network block")
         self.advance()
@@ -190,7 +191,7 @@ class _Parser:
                     raw = string_value(raw)
                 key, _, value = raw.partition("=")
                 value = c.unquote(value, pspan, SYNTAX)
-                if not c.apply_peer_meta(fields, key, value, pspan, SYNTAX):
+                if not _peer.apply_peer_meta(fields, key, value, pspan, SYNTAX):
                     props[key.strip()] = value
             else:
                 raise self.fail(f"expected 'type', 'property' or '}}' in variable {name!r}")
@@ -294,7 +295,7 @@ class _Parser:
                                    f"add 'probability ( {name} ) {{ table ...; }}'")
             cpt, row_spans = self.cpt(fields, block)
             variables.append(Variable(parents=tuple(block.parents), cpt=cpt, row_spans=row_spans, **fields))
-        return c.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
+        return _peer.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
 
     def cpt(self, fields: dict, block: _Block) -> tuple[tuple, tuple]:
         name, card = fields["name"], len(fields["states"])
@@ -380,7 +381,7 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
     cache: dict = {}
     out = ["// written by iswhm: decimals for every reader; exact values, real names and metadata are "
            "iswhm_* properties", f"network {net} {{"]
-    out += [f'  property {key} = "{value}";' for key, value in c.network_meta(model, net)]
+    out += [f'  property {key} = "{value}";' for key, value in _peer.network_meta(model, net)]
     out.append("}")
     tables = {}
     for var in model.variables:
@@ -388,7 +389,7 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         tables[var.name] = texts
         out.append(f"variable {ids[var.name]} {{")
         out.append(f"  type discrete [ {var.card} ] {{ {', '.join(states[var.name])} }};")
-        pairs = c.peer_meta(var, states[var.name], ids[var.name])
+        pairs = _peer.peer_meta(var, states[var.name], ids[var.name])
         if exact:
             pairs.append(("iswhm_exact", exact))
         for key, value in pairs:

@@ -16,6 +16,7 @@ from fractions import Fraction
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError
 from iswhm_dsl.grammar.formats import _common as c
+from iswhm_dsl.grammar.formats import _peer
 from iswhm_dsl.grammar.formats._tokens import compile_lexer, string_value, tokens
 from iswhm_dsl.model import Model, Variable
 
@@ -129,7 +130,7 @@ class _Parser:
                 attrs = self.attributes("the net block")
                 for key in ("iswhm_network", "iswhm_description", "iswhm_telemetry_bits"):
                     if key in attrs:
-                        c.apply_network_meta(self.net_meta, key, _text(attrs[key]), attrs[key][1], SYNTAX)
+                        _peer.apply_network_meta(self.net_meta, key, _text(attrs[key]), attrs[key][1], SYNTAX)
                 self.network = self.network or _text(attrs.get("name"))
             elif low == "class":
                 if depth:
@@ -179,10 +180,10 @@ class _Parser:
                 text = _text((value, vspan))
                 if key in ("iswhm_kind", "iswhm_deterministic"):
                     c.apply_meta(fields, key[len("iswhm_"):], text, vspan, SYNTAX)
-                elif not c.apply_peer_meta(fields, key, text, vspan, SYNTAX) or key not in c.PEER_KEYS + (
+                elif not _peer.apply_peer_meta(fields, key, text, vspan, SYNTAX) or key not in _peer.PEER_KEYS + (
                         "iswhm_instance", "iswhm_clamp", "iswhm_description"):
                     raise SpecError.at(SYNTAX, f"unknown attribute {key!r}", vspan,
-                                       "iswhm_ attributes are " + ", ".join(k[6:] for k in c.PEER_KEYS))
+                                       "iswhm_ attributes are " + ", ".join(k[6:] for k in _peer.PEER_KEYS))
             elif key == "label" and isinstance(value, str):
                 extra["label"] = value
         fields.setdefault("attrs", {}).update(extra)
@@ -247,7 +248,7 @@ class _Parser:
             spans = tuple(self.lines.span(offsets[r * card]) if offsets[r * card] >= 0 else dspan
                           for r in range(n_rows))
             variables.append(Variable(parents=names, cpt=cpt, row_spans=spans, **fields))
-        return c.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
+        return _peer.finish(variables, self.network, self.path, self.notes, SYNTAX, self.net_meta)
 
 
 def _text(entry) -> str:
@@ -341,7 +342,7 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
     cache: dict = {}
     out = ["% written by iswhm: decimals for every reader; exact values and metadata are iswhm_* attributes",
            "net", "{"]
-    out += [f'    {key} = "{value}";' for key, value in c.network_meta(model, "")]
+    out += [f'    {key} = "{value}";' for key, value in _peer.network_meta(model, "")]
     out.append("}")
     tables = {}
     for var in model.variables:
@@ -350,7 +351,7 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         states = c.peer_names(var.states, c.PEER_STATE)
         out += ["", f"node {ids[var.name]}", "{", f'    label = "{c.pct(var.name)}";',
                 "    states = (" + " ".join(f'"{s}"' for s in states) + ");"]
-        pairs = c.peer_meta(var, states, ids[var.name])
+        pairs = _peer.peer_meta(var, states, ids[var.name])
         if exact:
             pairs.append(("iswhm_exact", exact))
         for key, value in pairs:

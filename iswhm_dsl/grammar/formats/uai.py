@@ -17,6 +17,7 @@ from fractions import Fraction
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError, warning
 from iswhm_dsl.grammar.formats import _common as c
+from iswhm_dsl.grammar.formats import _peer
 from iswhm_dsl.model import Model, Variable
 
 CODE = "E304"
@@ -125,7 +126,7 @@ def parse(text: str, path: str) -> Model:
         spans = tuple(r.span(table_offsets[f] + i) for i in row_starts)
         variables.append(Variable(name=f"var_{v}", states=states[v], parents=tuple(f"var_{p}" for p in parents),
                                   cpt=tuple(rows), span=scope_spans[f], row_spans=spans))
-    return c.finish(variables, "uai", path, notes)
+    return _peer.finish(variables, "uai", path, notes)
 
 
 def _standard(scope: list[int], values: list[Fraction], cards: list[int]):
@@ -164,4 +165,4 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
 
 def losses(model: Model) -> list:
     """What a UAI file cannot hold of ``model`` (one W332 warning naming it; empty when nothing)."""
-    return c.losses(model, "UAI", names=True, meta=True, exact=True)
+    return _peer.losses(model, "UAI", names=True, meta=True, exact=True)

@@ -17,6 +17,7 @@ from xml.sax.saxutils import escape
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError
 from iswhm_dsl.grammar.formats import _common as c
+from iswhm_dsl.grammar.formats import _peer
 from iswhm_dsl.model import Model, Variable
 
 CODE = "E303"
@@ -159,7 +160,7 @@ def parse(text: str, path: str) -> Model:
             if not prop.text.strip():
                 continue
             key, eq, value = prop.text.partition("=")
-            if eq and c.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
+            if eq and _peer.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
                 continue
             props[key.strip()] = value.strip()
         fields.setdefault("attrs", {})
@@ -208,8 +209,8 @@ def parse(text: str, path: str) -> Model:
     for prop in network.all("PROPERTY"):
         key, eq, value = prop.text.partition("=")
         if eq and key.strip().lower().startswith("iswhm_"):
-            c.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
-    return c.finish(variables, net_name, path, notes, CODE, net_meta)
+            _peer.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
+    return _peer.finish(variables, net_name, path, notes, CODE, net_meta)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
@@ -221,14 +222,14 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            "<!-- written by iswhm: decimals for every reader; exact values and metadata are iswhm_* properties -->",
            '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{escape(model.name or 'model')}</NAME>"]
-    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in c.network_meta(model)]
+    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in _peer.network_meta(model)]
     tables = {}
     for var in model.variables:
         texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
         tables[var.name] = texts
         out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{escape(var.name)}</NAME>"]
         out += [f"    <OUTCOME>{escape(s)}</OUTCOME>" for s in var.states]
-        pairs = c.peer_meta(var)
+        pairs = _peer.peer_meta(var)
         if exact:
             pairs.append(("iswhm_exact", exact))
         out += [f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in pairs]
