@@ -224,8 +224,31 @@ def restore_peer_names(variables: list[Variable], code: str) -> list[Variable]:
     return out
 
 
-def losses(model: Model, fmt: str, names: bool, meta: bool, exact: bool) -> list[Diagnostic]:
-    """One W332 warning listing what writing ``model`` as ``fmt`` drops (``iswhm convert`` prints it)."""
+# Variable.attrs keys the peer writers carry (evidence, rule) or regenerate (source_rows); any other
+# key is dropped by every peer format, and losses() says so. The descriptions name them for users.
+CARRIED_ATTRS = frozenset({"evidence", "rule", "source_rows"})
+ATTR_NAMES = {"sensor": "sensor templates (the CPTs they generated are kept)",
+              "bif_properties": "foreign BIF properties", "xmlbif_properties": "foreign XMLBIF properties",
+              "label": "Hugin labels"}
+
+
+def _listed(what: str, hit: list[str]) -> str:
+    return f"{what} of {len(hit)} variable(s) ({', '.join(hit[:3])}{', ...' if len(hit) > 3 else ''})"
+
+
+def dropped_attrs(model: Model) -> dict[str, list[str]]:
+    """attrs key -> the variables holding it, for every key no peer format carries (sorted by key)."""
+    out: dict[str, list[str]] = {}
+    for v in model.variables:
+        for key in v.attrs if isinstance(v.attrs, Mapping) else ():
+            if key not in CARRIED_ATTRS and not key.startswith("_"):
+                out.setdefault(key, []).append(v.name)
+    return dict(sorted(out.items()))
+
+
+def losses(model: Model, fmt: str, names: bool = False, meta: bool = False, exact: bool = False) -> list[Diagnostic]:
+    """One W332 warning listing what writing ``model`` as ``fmt`` drops (``iswhm convert`` prints it):
+    UAI drops ``names``, ``meta`` and ``exact`` values; every peer format drops :func:`dropped_attrs`."""
     lost = []
     if names and any(v.name != f"var_{i}" or v.states != tuple(str(k) for k in range(v.card))
                      for i, v in enumerate(model.variables)):
@@ -238,11 +261,12 @@ def losses(model: Model, fmt: str, names: bool, meta: bool, exact: bool) -> list
                            ("flight rules", lambda v: bool(v.attrs.get("rule")))):
             hit = [v.name for v in model.variables if test(v)]
             if hit:
-                lost.append(f"{what} of {len(hit)} variable(s) ({', '.join(hit[:3])}{', ...' if len(hit) > 3 else ''})")
+                lost.append(_listed(what, hit))
         if model.description:
             lost.append("the model description")
         if model.telemetry_bits is not None:
             lost.append("telemetry_bits")
+    lost += [_listed(ATTR_NAMES.get(key, f"attribute {key!r}"), hit) for key, hit in dropped_attrs(model).items()]
     if exact:
         n = sum(1 for v in model.variables for row in rows_to_write(v) for x in row
                 if number_or_none(peer_number(x)) != x)
@@ -251,9 +275,10 @@ def losses(model: Model, fmt: str, names: bool, meta: bool, exact: bool) -> list
                         "decimal (written as the nearest float's shortest decimal)")
     if not lost:
         return []
+    keep = ("write .bif, .net or .xmlbif to keep names, metadata and exact values" if names or meta or exact
+            else "the model's variables, states, parents, exact CPTs and iswhm metadata are all kept")
     return [warning("W332", f"{fmt} cannot hold " + "; ".join(lost) + ": they are dropped",
-                    Span(model.source or model.name or "model"),
-                    "write .yaml, .iswhm, .bif, .net or .xmlbif to keep everything")]
+                    Span(model.source or model.name or "model"), keep)]
 
 
 # ---- building the model ----------------------------------------------------------------------------

@@ -410,3 +410,8 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
                 out.append(f"  ({', '.join(config)}) " + ", ".join(row) + ";")
         out.append("}")
     return "\n".join(out) + "\n"
+
+
+def losses(model: Model) -> list:
+    """The W332 warning ``iswhm convert`` prints when BIF cannot hold part of ``model`` (empty when it holds all)."""
+    return _peer.losses(model, "BIF")

@@ -362,3 +362,8 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         head = ids[var.name] + " |" + "".join(" " + ids[p] for p in var.parents)
         out += ["", f"potential ({head})", "{", f"    data = {_data(model, var, tables[var.name])};", "}"]
     return "\n".join(out) + "\n"
+
+
+def losses(model: Model) -> list:
+    """The W332 warning ``iswhm convert`` prints when Hugin .net cannot hold part of ``model`` (empty when it holds all)."""
+    return _peer.losses(model, "Hugin .net")

@@ -241,3 +241,8 @@ def write(model: Model, decimal_digits: int | None = None) -> str:
         out.append("  </DEFINITION>")
     out += ["</NETWORK>", "</BIF>"]
     return "\n".join(out) + "\n"
+
+
+def losses(model: Model) -> list:
+    """The W332 warning ``iswhm convert`` prints when XMLBIF cannot hold part of ``model`` (empty when it holds all)."""
+    return _peer.losses(model, "XMLBIF")
