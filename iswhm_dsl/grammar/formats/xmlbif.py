@@ -214,29 +214,36 @@ def parse(text: str, path: str) -> Model:
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """XMLBIF 0.3 text that pgmpy and pyAgrum read: shortest float decimals, every ``PROPERTY`` one
-    ``key = value`` (pgmpy splits it at '='), iswhm's exact values and metadata percent-encoded."""
+    """XMLBIF 0.3 text that pgmpy and pyAgrum read: peer identifiers for names and states (as the BIF
+    writer makes them: no spaces, control characters or markup; the real ones in ``iswhm_name`` /
+    ``iswhm_states``), shortest float decimals, every ``PROPERTY`` one ``key = value`` (pgmpy splits
+    it at '='), iswhm's exact values and metadata percent-encoded."""
     from iswhm_dsl.grammar.formats.bif import cells
 
+    names = [v.name for v in model.variables]
+    ids = dict(zip(names, c.peer_names(names)))
+    states = {v.name: c.peer_names(v.states, c.PEER_STATE) for v in model.variables}
+    net = c.peer_names([model.name or "model"])[0]
     cache: dict = {}
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           "<!-- written by iswhm: decimals for every reader; exact values and metadata are iswhm_* properties -->",
-           '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{escape(model.name or 'model')}</NAME>"]
-    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in _peer.network_meta(model)]
+           "<!-- written by iswhm: decimals for every reader; exact values, real names and metadata are "
+           "iswhm_* properties -->",
+           '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{net}</NAME>"]
+    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in _peer.network_meta(model, net)]
     tables = {}
     for var in model.variables:
         texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
         tables[var.name] = texts
-        out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{escape(var.name)}</NAME>"]
-        out += [f"    <OUTCOME>{escape(s)}</OUTCOME>" for s in var.states]
-        pairs = _peer.peer_meta(var)
+        out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{ids[var.name]}</NAME>"]
+        out += [f"    <OUTCOME>{s}</OUTCOME>" for s in states[var.name]]
+        pairs = _peer.peer_meta(var, states[var.name], ids[var.name])
         if exact:
             pairs.append(("iswhm_exact", exact))
         out += [f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in pairs]
         out.append("  </VARIABLE>")
     for var in model.variables:
-        out += ["  <DEFINITION>", f"    <FOR>{escape(var.name)}</FOR>"]
-        out += [f"    <GIVEN>{escape(p)}</GIVEN>" for p in var.parents]
+        out += ["  <DEFINITION>", f"    <FOR>{ids[var.name]}</FOR>"]
+        out += [f"    <GIVEN>{ids[p]}</GIVEN>" for p in var.parents]
         out.append("    <TABLE>" + " ".join(x for row in tables[var.name] for x in row) + "</TABLE>")
         out.append("  </DEFINITION>")
     out += ["</NETWORK>", "</BIF>"]

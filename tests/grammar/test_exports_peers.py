@@ -1,0 +1,256 @@
+"""Files iswhm writes, read by the tools users load them into: every bundled spec and every pgmpy
+example network, written as BIF, Hugin .net, XMLBIF and UAI, is loaded by pgmpy (BIFReader, NETReader,
+XMLBIFReader) and pyAgrum (``loadBN``), and every CPT entry is compared with the source model.
+
+The oracles are the peers' own parsers. Variables and states are matched by position (the writers
+keep declaration order), not through iswhm's identifier code, so a wrong renaming is caught.
+Tolerances: pgmpy and pyAgrum's XMLBIF parser read doubles, and we write ``repr(float(x))``, so they
+must agree to 1e-12. pyAgrum's BIF, Hugin and UAI parsers store each value as a 32-bit float
+(``std::stof``-like scanning; 24-bit mantissa, relative error <= 2**-24 ~ 6e-8), so there the check is
+1e-7 relative. iswhm reads its own BIF/.net/XMLBIF back to an equal Model, field by field, except
+exactly what the format's W332 warning lists; UAI (no names) is compared by position and value.
+Fast subset by default; the rest (and pgmpy on mid-size files: its pyparsing readers take tens of
+seconds there) with ``-m slow``."""
+from __future__ import annotations
+
+import functools
+import logging
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from iswhm_dsl import loader
+from iswhm_dsl.grammar.formats import bif, net, uai, xmlbif
+from oracles.networks import SPECS, pgmpy_bif_networks, pgmpy_models_dir
+
+FORMATS = {"bif": bif, "net": net, "xmlbif": xmlbif, "uai": uai}
+# pgmpy's readers per format (its UAIReader follows pgmpy's own non-standard layout: not an oracle)
+PGMPY_READERS = {"bif": "BIFReader", "net": "NETReader", "xmlbif": "XMLBIFReader"}
+# Default run: the rover and the small specs, and networks whose writes every peer reads in < ~1 s.
+FAST_NETWORKS = {"asia", "cancer", "earthquake", "survey", "sachs", "alarm", "child"}
+# pgmpy is fast on these only (its NETReader takes ~40 s on hepar2, its BIFReader seconds on alarm).
+PGMPY_FAST = {"asia", "cancer", "earthquake", "survey", "sachs", "child"}
+
+
+def spec_models() -> list[Path]:
+    """Every model under specs/ (not scenarios, module libraries, cost tables or OIL)."""
+    out = []
+    for path in sorted(SPECS.rglob("*")):
+        rel = path.relative_to(SPECS).parts
+        if path.suffix not in (".yaml", ".iswhm") or {"scenarios", "lib", "modules"} & set(rel) \
+                or "costs" in path.name:
+            continue
+        out.append(path)
+    return out
+
+
+def sources() -> list[tuple[str, Path]]:
+    out = [(f"spec:{p.relative_to(SPECS)}", p) for p in spec_models()]
+    d = pgmpy_models_dir()
+    out += [(f"pgmpy:{n}", d / f"{n}.bif.gz") for n in pgmpy_bif_networks()] if d else []
+    return out
+
+
+SOURCES = dict(sources())
+
+
+@functools.lru_cache(maxsize=8)
+def source(key: str):
+    return loader.load(SOURCES[key])
+
+
+@functools.lru_cache(maxsize=8)
+def written(key: str, fmt: str, tmp: str) -> Path:
+    ext = {"xmlbif": "bifxml"}.get(fmt, fmt)  # pyAgrum knows XMLBIF by .bifxml; iswhm reads both
+    path = Path(tmp) / f"{key.replace(':', '_').replace('/', '_')}.{ext}"
+    path.write_text(FORMATS[fmt].write(source(key)), encoding="utf-8")
+    return path
+
+
+@pytest.fixture(scope="module")
+def outdir(tmp_path_factory) -> str:
+    return str(tmp_path_factory.mktemp("exports"))
+
+
+def _fast(key: str, peer: str) -> bool:
+    if key.startswith("spec:"):
+        return True
+    name = key.split(":", 1)[1]
+    return name in (PGMPY_FAST if peer == "pgmpy" else FAST_NETWORKS)
+
+
+def _params(peers: tuple[str, ...], formats: tuple[str, ...]):
+    out = []
+    for key in SOURCES:
+        for fmt in formats:
+            for peer in peers:
+                if peer == "pgmpy" and fmt not in PGMPY_READERS:
+                    continue
+                marks = [] if _fast(key, peer) else [pytest.mark.slow]
+                out.append(pytest.param(key, fmt, peer, id=f"{key}-{fmt}-{peer}", marks=marks))
+    return out
+
+
+def test_every_bundled_model_and_pgmpy_network_is_a_source():
+    names = {p.name for p in spec_models()}
+    assert {"rover.yaml", "filesystem.yaml", "filesystem.iswhm", "modules_demo.yaml"} <= names
+    assert not any("scenario" in str(p) or "costs" in p.name for p in spec_models())
+    if pgmpy_models_dir() is not None:
+        assert {"pgmpy:alarm", "pgmpy:asia", "pgmpy:child", "pgmpy:munin"} <= set(SOURCES)
+
+
+# ---- the peers' views: {position: (name, states, axis names, array with those axes)} --------------
+def pgmpy_view(path: Path, fmt: str):
+    readwrite = pytest.importorskip("pgmpy.readwrite")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        logging.disable(logging.CRITICAL)
+        try:
+            reader = getattr(readwrite, PGMPY_READERS[fmt])(path=str(path))
+            model = reader.get_model()
+        finally:
+            logging.disable(logging.NOTSET)
+    order = list(getattr(reader, "variable_names", None) or reader.variables)  # file order
+    out = []
+    for name in order:
+        cpd = model.get_cpds(name)
+        sn = {str(k): [str(s) for s in v] for k, v in cpd.state_names.items()}
+        axes = [str(v) for v in cpd.variables]  # values: (child, parents...)
+        out.append((name, sn[name], axes, sn, np.asarray(cpd.values, dtype=float)))
+    return out
+
+
+def pyagrum_view(path: Path):
+    gum = pytest.importorskip("pyagrum")
+    bn = gum.loadBN(str(path))
+    out = []
+    for i in range(bn.size()):  # ids in file order
+        var = bn.variable(i)
+        cpt = bn.cpt(i)
+        names = list(cpt.names)
+        sn = {n: [str(s) for s in bn.variable(n).labels()] for n in names}
+        out.append((var.name(), sn[var.name()], list(reversed(names)), sn, np.array(cpt.toarray(), dtype=float)))
+    return out
+
+
+def in_source_order(model, view):
+    """{source variable: array (rows in itertools.product order of its parents, child states)} built
+    from the peer's arrays, matching variables and states by position."""
+    assert len(view) == len(model.variables), "the peer sees a different number of variables"
+    peer_name = {v.name: entry[0] for v, entry in zip(model.variables, view)}
+    peer_states = {v.name: entry[1] for v, entry in zip(model.variables, view)}
+    for v, entry in zip(model.variables, view):
+        assert len(entry[1]) == v.card, f"{v.name}: the peer sees {len(entry[1])} states"
+    out = {}
+    for var, (name, _states, axes, sn, array) in zip(model.variables, view):
+        wanted = [var.name, *var.parents]
+        assert sorted(axes) == sorted(peer_name[u] for u in wanted), f"{var.name}: parents differ"
+        # reorder every axis's states into the source's state order, then the axes into (parents..., child)
+        for k, axis in enumerate(axes):
+            array = np.take(array, [sn[axis].index(s) for s in peer_states[_source_of(axis, peer_name)]], axis=k)
+        perm = [axes.index(peer_name[u]) for u in (*var.parents, var.name)]
+        out[var.name] = np.transpose(array, perm).reshape(-1, var.card)
+    return out
+
+
+def _source_of(axis: str, peer_name: dict) -> str:
+    return next(k for k, v in peer_name.items() if v == axis)
+
+
+def compare(model, view, rel: float | None, abs_tol: float = 1e-12) -> int:
+    got = in_source_order(model, view)
+    n = 0
+    for var in model.variables:
+        want = np.array([[float(x) for x in row] for row in var.cpt], dtype=float).reshape(-1, var.card)
+        peer = got[var.name]
+        bad = np.abs(peer - want) > (rel * np.abs(want) if rel is not None else abs_tol)
+        assert not bad.any(), f"{var.name}: row {np.argwhere(bad)[0][0]}: iswhm {want[bad][0]!r}, peer {peer[bad][0]!r}"
+        n += want.size
+    return n
+
+
+@pytest.mark.parametrize("key,fmt,peer", _params(("pgmpy", "pyagrum"), tuple(FORMATS)))
+def test_peers_read_every_cpt_entry_of_what_iswhm_writes(key, fmt, peer, outdir):
+    model = source(key)
+    path = written(key, fmt, outdir)
+    if peer == "pgmpy":
+        n = compare(model, pgmpy_view(path, fmt), rel=None)
+    else:
+        # pyAgrum: doubles for XMLBIF, 32-bit floats for BIF, .net and UAI (see the module docstring)
+        n = compare(model, pyagrum_view(path), rel=None if fmt == "xmlbif" else 1e-7)
+    assert n == sum(v.card * len(v.cpt) for v in model.variables)
+
+
+# ---- iswhm reads its own files back ---------------------------------------------------------------
+VAR_FIELDS = ("name", "states", "parents", "cpt", "kind", "instance", "clamp", "deterministic", "description")
+
+
+def differences(model, back) -> set[str]:
+    """Every field in which ``back`` differs from ``model``: 'model.<field>', '<field>' of a variable,
+    'attrs[<key>]' (Model equality ignores descriptions and attrs, so they are compared here)."""
+    out = {f"model.{f}" for f in ("name", "description", "telemetry_bits")
+           if getattr(model, f) != getattr(back, f)}
+    if len(back.variables) != len(model.variables):
+        return out | {"variables"}
+    for v, w in zip(model.variables, back.variables):
+        out |= {f for f in VAR_FIELDS if getattr(v, f) != getattr(w, f)}
+        out |= {f"attrs[{k}]" for k in set(v.attrs) | set(w.attrs)
+                if k not in ("source_rows",) and v.attrs.get(k) != w.attrs.get(k)}
+    return out
+
+
+@pytest.mark.parametrize("key,fmt,peer", _params(("iswhm",), ("bif", "net", "xmlbif")))
+def test_iswhm_reads_its_own_file_back_field_by_field_except_what_w332_lists(key, fmt, peer, outdir):
+    model = source(key)
+    path = written(key, fmt, outdir)
+    back = loader.load(path)
+    assert back == model  # names, states, parents, exact CPTs, kinds, instances, clamps, flags
+    lost = differences(model, back)
+    lost_attrs = {d[len("attrs["):-1] for d in lost if d.startswith("attrs[")}
+    assert lost == {f"attrs[{k}]" for k in lost_attrs}, f"dropped without a warning: {sorted(lost)}"
+    warned = FORMATS[fmt].losses(model)
+    if lost_attrs:
+        assert [w.code for w in warned] == ["W332"]
+        for k in lost_attrs:  # every dropped key is named, with the variables holding it
+            holder = next(v.name for v in model.variables if k in v.attrs)
+            assert holder in warned[0].message, (k, warned[0].message)
+    else:
+        assert warned == []
+    assert [v.attrs.get("evidence") for v in back] == [v.attrs.get("evidence") for v in model]
+    assert [v.attrs.get("rule") for v in back] == [v.attrs.get("rule") for v in model]
+
+
+def test_rover_sensor_templates_are_the_only_loss_and_convert_warns(tmp_path):
+    from iswhm_dsl.cli import main
+
+    rover = SPECS / "rover" / "rover.yaml"
+    model = loader.load(rover)
+    for fmt in ("bif", "net", "xmlbif"):
+        back = FORMATS[fmt].parse(FORMATS[fmt].write(model), f"r.{fmt}").check()
+        assert differences(model, back) == {"attrs[sensor]"}
+        [w] = FORMATS[fmt].losses(model)
+        assert w.code == "W332" and "sensor templates" in w.message and "12 variable(s)" in w.message
+    import subprocess
+    import sys
+
+    out = tmp_path / "rover.net"
+    run = subprocess.run([sys.executable, "-m", "iswhm_dsl", "convert", str(rover), "-o", str(out)],
+                         capture_output=True, text=True, timeout=120)
+    assert run.returncode == 0 and out.is_file(), run.stderr
+    assert "warning[W332]: Hugin .net cannot hold sensor templates" in run.stderr
+    assert main is not None
+
+
+@pytest.mark.parametrize("key,fmt,peer", _params(("iswhm",), ("uai",)))
+def test_iswhm_reads_its_uai_back_by_position_and_value(key, fmt, peer, outdir):
+    model = source(key)
+    back = loader.load(written(key, fmt, outdir))
+    assert [w.card for w in back] == [v.card for v in model]
+    index = {v.name: i for i, v in enumerate(model.variables)}
+    for v, w in zip(model.variables, back.variables):
+        assert w.parents == tuple(f"var_{index[p]}" for p in v.parents)
+        want = np.array([[float(x) for x in row] for row in v.cpt])
+        got = np.array([[float(x) for x in row] for row in w.cpt])
+        assert np.abs(want - got).max(initial=0) <= 1e-12, v.name
