@@ -254,3 +254,94 @@ def test_iswhm_reads_its_uai_back_by_position_and_value(key, fmt, peer, outdir):
         want = np.array([[float(x) for x in row] for row in v.cpt])
         got = np.array([[float(x) for x in row] for row in w.cpt])
         assert np.abs(want - got).max(initial=0) <= 1e-12, v.name
+
+
+# ---- hostile names in XMLBIF; fuzzed iswhm_* properties ------------------------------------------
+def _hostile():
+    from fractions import Fraction as F
+
+    from iswhm_dsl.model import Kind, Model, Variable
+
+    return Model((
+        Variable("a b\x01<&>", ("s 1", "\x7f<x>", "ok"), (), ((F(1, 3), F(1, 3), F(1, 3)),), kind=Kind.HEALTH,
+                 clamp="s 1"),
+        Variable("node", ("variable", "2"), ("a b\x01<&>",),
+                 tuple((F(1, 2), F(1, 2)) for _ in range(3)), description="x //y; %z\n\"q\""),
+    ), name="my net\t1")
+
+
+def test_xmlbif_names_are_peer_identifiers_and_the_real_ones_come_back(tmp_path):
+    import re
+
+    model = _hostile()
+    text = xmlbif.write(model)
+    for tag in ("NAME", "OUTCOME", "FOR", "GIVEN"):
+        for found in re.findall(rf"<{tag}>(.*?)</{tag}>", text):
+            assert re.fullmatch(r"[A-Za-z_][A-Za-z0-9_.\-]*|[0-9]+", found), (tag, found)
+    back = xmlbif.parse(text, "h.xmlbif").check()
+    assert back == model and back.name == model.name
+    assert [v.description for v in back] == [v.description for v in model]
+    path = tmp_path / "h.bifxml"
+    path.write_text(text, encoding="utf-8")
+    compare(model, pyagrum_view(path), rel=None)  # pyAgrum reads it, every entry to the double
+    xml = tmp_path / "h.xmlbif"
+    xml.write_text(text, encoding="utf-8")
+    compare(model, pgmpy_view(xml, "xmlbif"), rel=None)
+
+
+_KEYS = ["iswhm_name", "iswhm_states", "iswhm_instance", "iswhm_clamp", "iswhm_description", "iswhm_evidence",
+         "iswhm_rule_if", "iswhm_rule_then", "iswhm_rule_weight", "iswhm_exact", "kind", "deterministic"]
+_NET_KEYS = ["iswhm_network", "iswhm_description", "iswhm_telemetry_bits"]
+_WORDS = ["signal", "window", "last", "mean", "thresholds", "hysteresis", "states", "0:0:", "1:1:1/3", "%", "%4",
+          "%FF", "%C3%28", "%41", "1/0", "1e999", "-1", "9" * 30, ":", "a", "b", "ok", "bad", "x y", "HEALTH"]
+
+
+def _sample_model():
+    from fractions import Fraction as F
+
+    from iswhm_dsl.model import Kind, Model, Variable
+
+    return Model((Variable("A", ("ok", "bad"), (), ((F(1, 3), F(2, 3)),), kind=Kind.SENSOR),
+                  Variable("B", ("a", "b"), ("A",), ((F(1), F(0)), (F(1, 4), F(3, 4))))), name="m")
+
+
+def _inject(fmt: str, text: str, key: str, value: str, network: bool) -> str:
+    if fmt == "bif":
+        anchor = "network m {\n" if network else "variable A {\n"
+        return text.replace(anchor, anchor + f'  property {key} = "{value}";\n', 1)
+    if fmt == "net":
+        anchor = "net\n{\n" if network else "node A\n{\n"
+        return text.replace(anchor, anchor + f'    {key} = "{value}";\n', 1)
+    from xml.sax.saxutils import escape
+
+    anchor = "  <NAME>m</NAME>\n" if network else "    <NAME>A</NAME>\n"
+    return text.replace(anchor, anchor + f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>\n", 1)
+
+
+try:
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+except ImportError:  # pragma: no cover - hypothesis is in the test extra
+    given = None
+
+if given is not None:
+    @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(fmt=st.sampled_from(["bif", "net", "xmlbif"]), network=st.booleans(), data=st.data(),
+           words=st.lists(st.one_of(st.sampled_from(_WORDS), st.text(alphabet="az09:/%. -_", max_size=8)),
+                          max_size=8))
+    def test_fuzzed_iswhm_properties_give_a_model_or_a_located_error(fmt, network, data, words):
+        from iswhm_dsl.errors import IswhmError
+
+        key = data.draw(st.sampled_from(_NET_KEYS if network else _KEYS))
+        value = " ".join(words)
+        text = _inject(fmt, FORMATS[fmt].write(_sample_model()), key, value, network)
+        assert key in text
+        try:
+            model = FORMATS[fmt].parse(text, f"f.{fmt}").check()
+        except IswhmError as exc:
+            assert exc.span is not None and exc.span.line > 0, str(exc)
+            # E3xx for the format's properties; an iswhm_evidence text is validated as the spec's
+            # evidence mapping is, so it gets that mapping's E63x codes
+            assert exc.code[:2] in ("E2", "E3") or (key == "iswhm_evidence" and exc.code[:3] == "E63"), str(exc)
+            return
+        assert len(model) == 2
