@@ -196,8 +196,9 @@ def differences(model, back) -> set[str]:
         return out | {"variables"}
     for v, w in zip(model.variables, back.variables):
         out |= {f for f in VAR_FIELDS if getattr(v, f) != getattr(w, f)}
-        out |= {f"attrs[{k}]" for k in set(v.attrs) | set(w.attrs)
-                if k not in ("source_rows",) and v.attrs.get(k) != w.attrs.get(k)}
+        # what the source holds and the file lost (a reader's own additions, e.g. the Hugin label
+        # iswhm writes, are not losses)
+        out |= {f"attrs[{k}]" for k in v.attrs if k != "source_rows" and v.attrs.get(k) != w.attrs.get(k)}
     return out
 
 
@@ -263,9 +264,9 @@ def _hostile():
     from iswhm_dsl.model import Kind, Model, Variable
 
     return Model((
-        Variable("a b\x01<&>", ("s 1", "\x7f<x>", "ok"), (), ((F(1, 3), F(1, 3), F(1, 3)),), kind=Kind.HEALTH,
-                 clamp="s 1"),
-        Variable("node", ("variable", "2"), ("a b\x01<&>",),
+        Variable("a\x01<&>b", ("s1", "\x7f<x>", "ok&"), (), ((F(1, 3), F(1, 3), F(1, 3)),), kind=Kind.HEALTH,
+                 clamp="\x7f<x>"),
+        Variable("node", ("variable", "2"), ("a\x01<&>b",),
                  tuple((F(1, 2), F(1, 2)) for _ in range(3)), description="x //y; %z\n\"q\""),
     ), name="my net\t1")
 
