@@ -17,6 +17,7 @@ from xml.sax.saxutils import escape
 
 from iswhm_dsl.errors import Diagnostic, Span, SpecError
 from iswhm_dsl.grammar.formats import _common as c
+from iswhm_dsl.grammar.formats import _peer
 from iswhm_dsl.model import Model, Variable
 
 CODE = "E303"
@@ -159,7 +160,7 @@ def parse(text: str, path: str) -> Model:
             if not prop.text.strip():
                 continue
             key, eq, value = prop.text.partition("=")
-            if eq and c.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
+            if eq and _peer.apply_peer_meta(fields, key, c.unquote(value, prop.span, CODE), prop.span, CODE):
                 continue
             props[key.strip()] = value.strip()
         fields.setdefault("attrs", {})
@@ -208,35 +209,47 @@ def parse(text: str, path: str) -> Model:
     for prop in network.all("PROPERTY"):
         key, eq, value = prop.text.partition("=")
         if eq and key.strip().lower().startswith("iswhm_"):
-            c.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
-    return c.finish(variables, net_name, path, notes, CODE, net_meta)
+            _peer.apply_network_meta(net_meta, key, c.unquote(value, prop.span, CODE), prop.span, CODE)
+    return _peer.finish(variables, net_name, path, notes, CODE, net_meta)
 
 
 def write(model: Model, decimal_digits: int | None = None) -> str:
-    """XMLBIF 0.3 text that pgmpy and pyAgrum read: shortest float decimals, every ``PROPERTY`` one
-    ``key = value`` (pgmpy splits it at '='), iswhm's exact values and metadata percent-encoded."""
+    """XMLBIF 0.3 text that pgmpy and pyAgrum read: peer identifiers for names and states (as the BIF
+    writer makes them: no spaces, control characters or markup; the real ones in ``iswhm_name`` /
+    ``iswhm_states``), shortest float decimals, every ``PROPERTY`` one ``key = value`` (pgmpy splits
+    it at '='), iswhm's exact values and metadata percent-encoded."""
     from iswhm_dsl.grammar.formats.bif import cells
 
+    names = [v.name for v in model.variables]
+    ids = dict(zip(names, c.peer_names(names)))
+    states = {v.name: c.peer_names(v.states, c.PEER_STATE) for v in model.variables}
+    net = c.peer_names([model.name or "model"])[0]
     cache: dict = {}
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
-           "<!-- written by iswhm: decimals for every reader; exact values and metadata are iswhm_* properties -->",
-           '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{escape(model.name or 'model')}</NAME>"]
-    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in c.network_meta(model)]
+           "<!-- written by iswhm: decimals for every reader; exact values, real names and metadata are "
+           "iswhm_* properties -->",
+           '<BIF VERSION="0.3">', "<NETWORK>", f"  <NAME>{net}</NAME>"]
+    out += [f"  <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in _peer.network_meta(model, net)]
     tables = {}
     for var in model.variables:
         texts, exact = cells(var, c.rows_to_write(var), decimal_digits, cache)
         tables[var.name] = texts
-        out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{escape(var.name)}</NAME>"]
-        out += [f"    <OUTCOME>{escape(s)}</OUTCOME>" for s in var.states]
-        pairs = c.peer_meta(var)
+        out += ['  <VARIABLE TYPE="nature">', f"    <NAME>{ids[var.name]}</NAME>"]
+        out += [f"    <OUTCOME>{s}</OUTCOME>" for s in states[var.name]]
+        pairs = _peer.peer_meta(var, states[var.name], ids[var.name])
         if exact:
             pairs.append(("iswhm_exact", exact))
         out += [f"    <PROPERTY>{key} = {escape(value)}</PROPERTY>" for key, value in pairs]
         out.append("  </VARIABLE>")
     for var in model.variables:
-        out += ["  <DEFINITION>", f"    <FOR>{escape(var.name)}</FOR>"]
-        out += [f"    <GIVEN>{escape(p)}</GIVEN>" for p in var.parents]
+        out += ["  <DEFINITION>", f"    <FOR>{ids[var.name]}</FOR>"]
+        out += [f"    <GIVEN>{ids[p]}</GIVEN>" for p in var.parents]
         out.append("    <TABLE>" + " ".join(x for row in tables[var.name] for x in row) + "</TABLE>")
         out.append("  </DEFINITION>")
     out += ["</NETWORK>", "</BIF>"]
     return "\n".join(out) + "\n"
+
+
+def losses(model: Model) -> list:
+    """The W332 warning ``iswhm convert`` prints when XMLBIF cannot hold part of ``model`` (empty when it holds all)."""
+    return _peer.losses(model, "XMLBIF")
