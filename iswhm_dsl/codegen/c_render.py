@@ -24,17 +24,16 @@ from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
     DERIVED_ARRAYS,
-    DN_GUARD,
     DOWN_ARRAYS,
     INIT_ARRAYS,
     LOOKUP_ARRAYS,
     LOOKUP_WORDS,
     UP_ARRAYS,
-    UP_MUL_SELECT,
     Tables,
     ctype_for,
     same_word,
 )
+from iswhm_dsl.tables.schedule import DN_GUARD, UP_MUL_SELECT
 
 FORMAT = "iswhm-tables/2"   # /2: the observe-time lookups (lk_*) and q formats' flag-free dn_dc
 

@@ -17,7 +17,6 @@ from iswhm_dsl.tables.emulate import clamps_of
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
     DERIVED_ARRAYS,
-    DN_GUARD,
     TablesError,
     build_tables,
     circuit_of,
@@ -25,6 +24,7 @@ from iswhm_dsl.tables.layout import (
     first_difference,
     leaves_first,
 )
+from iswhm_dsl.tables.schedule import DN_GUARD
 from iswhm_dsl.targets.base import get_target
 from test_work_buffer import expected_view
 
@@ -319,8 +319,8 @@ def test_reduced_downward_view_gives_the_contracts_terms(rover, target):
     model, circuit = rover
     t = make(rover, target)
     tg = get_target(target)
-    need = t.needs()
-    guarded = [i for i in t.down if t.down_lambda(i) is not None]
+    need = t.schedule.needs
+    guarded = [i for i in t.down if t.schedule.down_lambda(i) is not None]
     assert guarded and all(t.op[i] == Op.MUL for i in guarded)
     c = leaves_first(circuit)
     plan = Plan(c, tg, t.served_vars)
@@ -339,7 +339,7 @@ def test_reduced_downward_view_gives_the_contracts_terms(rover, target):
     checked = {0: 0, 1: 0}
     for v in values:
         for i in guarded:
-            kids, lam, view = t.kids(i), t.down_lambda(i), t.down_kids(i)
+            kids, lam, view = t.kids(i), t.schedule.down_lambda(i), t.schedule.down_kids(i)
             assert len(view) == len(kids) - 1 and not need[lam] and t.op[lam] == Op.INDICATOR
             pos = [j for j, ch in enumerate(kids) if need[ch]]
             vpos = [j for j, ch in enumerate(view) if need[ch]]
@@ -362,7 +362,7 @@ def test_guarded_views_save_multiplications_on_the_rover(rover):
     """The downward multiplications of the contract's pruned pass (prefix and suffix folds, other_j and
     the terms) against the reduced views', counted on the schedule with no zero skipping: fewer."""
     t = make(rover, "bfp32")
-    need = t.needs()
+    need = t.schedule.needs
 
     def count(kids) -> int:
         pos = [j for j, c in enumerate(kids) if need[c]]
@@ -375,23 +375,23 @@ def test_guarded_views_save_multiplications_on_the_rover(rover):
         return pre + suf + both + len(pos)
     muls = [i for i in t.down if t.op[i] == Op.MUL]
     full = sum(count(t.kids(i)) for i in muls)
-    reduced = sum(count(t.down_kids(i)) for i in muls)
+    reduced = sum(count(t.schedule.down_kids(i)) for i in muls)
     assert reduced < full
-    assert sum(1 for i in muls if t.down_lambda(i) is not None) > len(muls) // 2
+    assert sum(1 for i in muls if t.schedule.down_lambda(i) is not None) > len(muls) // 2
 
 
 def test_a_flipped_guard_entry_is_refused_with_its_row(rover):
     """The guard of a guarded view is the first dn_vc entry of its node: a flipped bit there (the C
     would test another word) is refused on parse, naming that row."""
     t = make(rover, "bfp32")
-    need = t.needs()
+    need = t.schedule.needs
     row = 0
     for i in t.down:                                    # walk dn_vc as the kernels do to the first guard
         view, lam, _ = expected_view(t, i, need)
         if lam is not None:
             break
         row += (1 + len(view)) if t.op[i] == Op.MUL and len(view) >= 2 else 0
-    assert t.dn_vc[row] == t.v_layout().slot[lam]
+    assert t.dn_vc[row] == t.schedule.v_layout.slot[lam]
     text = c_render.render_tables_c(t, {"model": t.model, "target": t.target.name})
     bad = _flip_row(text, f"{t.model}_dn_vc", row, 1)
     with pytest.raises(c_render.ParseError, match=rf"{t.model}_dn_vc row {row}:"):

@@ -20,7 +20,8 @@ from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
 from iswhm_dsl.tables.emulate import Plan, clamps_of, downward_raw, run_batch, upward_raw
-from iswhm_dsl.tables.layout import DN_GUARD, UP_MUL_SELECT, build_tables, circuit_of, leaves_first, same_word
+from iswhm_dsl.tables.layout import build_tables, circuit_of, leaves_first, same_word
+from iswhm_dsl.tables.schedule import DN_GUARD, UP_MUL_SELECT
 from iswhm_dsl.targets.base import get_target
 from iswhm_dsl.tables.work_buffer import ZERO_SLOT, d_layout, v_layout
 
@@ -57,15 +58,15 @@ def replay_upward(t) -> dict[int, int]:
     below = variables_below(t)
     for v in range(t.n_vars):
         for k in range(t.lk_ofs[v], t.lk_ofs[v + 1]):
-            node = t.lookups()[k]
+            node = t.schedule.lookups[k]
             assert t.op[node] >= Op.ADD and below[node] == {v}, f"lookup {k} is node {node} ({below[node]})"
             assert t.lk_slot[k] not in content
             content[t.lk_slot[k]] = node
-    assert set(t.up_order) == {i for i in range(t.n_nodes) if t.op[i] >= Op.ADD and len(below[i]) != 1}
+    assert set(t.schedule.up_order) == {i for i in range(t.n_nodes) if t.op[i] >= Op.ADD and len(below[i]) != 1}
     outs = [first + j for first, n in zip(t.up_run_out, t.up_run_n) for j in range(n)]
     e = 0
-    for step, (node, out) in enumerate(zip(t.up_order, outs)):
-        kids = t.up_kids(node)
+    for step, (node, out) in enumerate(zip(t.schedule.up_order, outs)):
+        kids = t.schedule.up_kids(node)
         assert sorted(kids) == sorted(t.kids(node))
         for j, c in enumerate(kids):
             slot = t.up_child[e + j]
@@ -75,12 +76,12 @@ def replay_upward(t) -> dict[int, int]:
         content[out] = node
     assert e == len(t.up_child)
     runs = [(o, k) for o, k, n in zip(t.up_run_op, t.up_run_k, t.up_run_n) for _ in range(n)]
-    assert runs == [(t.up_kernel(i), len(t.kids(i))) for i in t.up_order]
-    for i in t.up_order:         # the select kernel reads an indicator first, and only MUL nodes use it
-        if t.up_kernel(i) == UP_MUL_SELECT:
-            assert t.op[i] == Op.MUL and t.op[t.up_kids(i)[0]] == Op.INDICATOR
+    assert runs == [(t.schedule.up_kernel(i), len(t.kids(i))) for i in t.schedule.up_order]
+    for i in t.schedule.up_order:         # the select kernel reads an indicator first, and only MUL nodes use it
+        if t.schedule.up_kernel(i) == UP_MUL_SELECT:
+            assert t.op[i] == Op.MUL and t.op[t.schedule.up_kids(i)[0]] == Op.INDICATOR
         else:
-            assert t.up_kernel(i) == t.op[i] and not (t.op[i] == Op.MUL and any(t.op[c] == Op.INDICATOR
+            assert t.schedule.up_kernel(i) == t.op[i] and not (t.op[i] == Op.MUL and any(t.op[c] == Op.INDICATOR
                                                                                 for c in t.kids(i)))
     return content
 
@@ -101,7 +102,7 @@ def replay_downward(t, v_content: dict[int, int]) -> None:
     lands in a free slot, every later term in the slot that holds its child; a MUL node (and a node whose
     view left an indicator out) reads its guard's v first, then its view's children; the posteriors then
     read their indicator's slot (or the never-written slot 0)."""
-    need = t.needs()
+    need = t.schedule.needs
     codes = [c for c, n in zip(t.dn_run_code, t.dn_run_n) for _ in range(n)]
     live = {t.root_d: t.root}
     seen = {t.root}
@@ -110,7 +111,7 @@ def replay_downward(t, v_content: dict[int, int]) -> None:
                      slot < len(t.param) and t.target.to_fraction(t.param[slot]) != 0)
     for k, (node, code) in enumerate(zip(t.down, codes)):
         kids, lam, guard = expected_view(t, node, need)
-        assert tuple(t.down_kids(node)) == kids
+        assert tuple(t.schedule.down_kids(node)) == kids
         assert live.pop(t.dn_self[k], None) == node, f"step {k}: node {node} does not find its d"
         terms = [j for j, c in enumerate(kids) if need[c]]
         if code & 0x80 or code & DN_GUARD:                 # the guard's v, then (MUL) the view's children
@@ -169,7 +170,7 @@ def test_lookup_rows_are_the_emulated_upward_values(name, target):
     t = tables(name, target)
     tg = t.target
     plan = Plan(circuit_of(t), tg)
-    assert len(t.lookups()) == t.lk_ofs[-1] > 0
+    assert len(t.schedule.lookups) == t.lk_ofs[-1] > 0
     for v in range(t.n_vars):
         a, b = t.var_slot[v], t.var_slot[v + 1]
         m = t.lk_ofs[v + 1] - t.lk_ofs[v]
@@ -183,16 +184,16 @@ def test_lookup_rows_are_the_emulated_upward_values(name, target):
             for j in range(m):
                 k = t.lk_ofs[v] + j
                 got = t.lk_val[t.lk_vofs[v] + row * m + j] if row < b - a else t.lk_none[k]
-                assert same_word(got, want[t.lookups()[k]]), (v, row, j)
+                assert same_word(got, want[t.schedule.lookups[k]]), (v, row, j)
 
 
 def test_layouts_are_tight_on_the_rover():
     """Slots are shared: far fewer words than nodes (issue 5: bfp32 needs <= ~1000 words in all)."""
     t = tables("rover", "bfp32")
-    need = t.needs()
+    need = t.schedule.needs
     assert t.n_d < sum(need) and t.n_v < t.n_nodes
     assert t.n_v + t.n_d <= 1000
-    lay = t.v_layout()
+    lay = t.schedule.v_layout
     assert lay.n_slots == len(t.param) + t.n_slots + lay.n_persistent + lay.n_temporary
 
 
@@ -236,9 +237,9 @@ def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
     that child later gets a nonzero term (the case a stale slot would break)."""
     first_of = {}                                          # child -> the parent holding its first term
     dp = 0
-    need = t.needs()
+    need = t.schedule.needs
     for node in t.down:
-        for ch in (ch for ch in t.down_kids(node) if need[ch]):
+        for ch in (ch for ch in t.schedule.down_kids(node) if need[ch]):
             if t.dn_dc[dp] & 1:
                 first_of[ch] = node
             dp += 1
@@ -257,7 +258,7 @@ def _zero_guard_rows(t, circuit, target, ev, clamps) -> list[int]:
     rows = []
     for r in range(len(ev)):
         v, d = _emulated_passes(circuit, target, t, ev[r], clamps)
-        if any(t.down_guard(i) is not None and not zero(d[i]) and zero(v[t.down_guard(i)]) for i in t.down):
+        if any(t.schedule.down_guard(i) is not None and not zero(d[i]) and zero(v[t.schedule.down_guard(i)]) for i in t.down):
             rows.append(r)
     return rows
 
@@ -323,8 +324,8 @@ def test_a_circuit_without_a_nonzero_parameter_guards_with_a_one_slot(target, tm
                            (("x", "y"), ("x", "y")))
     tg = get_target(target)
     t = build_tables(circuit, tg, "tiny", {}, [0], 0, "health")
-    assert t.one_slot == t.n_v - 1 and t.unread_slot() == t.one_slot
-    assert sorted(t.down_lambda(i) for i in t.down if t.down_lambda(i) is not None) == sorted(
+    assert t.one_slot == t.n_v - 1 and t.schedule.unread_slot == t.one_slot
+    assert sorted(t.schedule.down_lambda(i) for i in t.down if t.schedule.down_lambda(i) is not None) == sorted(
         t.slot_node[s] for s in (2, 3))                     # g1 and g2 leave out b1 and b0
     replay_downward(t, replay_upward(t))
     ev = np.array([(a, b) for a in (-1, 0, 1) for b in (-1, 0, 1)] * 2, dtype=np.int16)
