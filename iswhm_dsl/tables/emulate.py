@@ -22,7 +22,7 @@ API (small on purpose; the C-vs-Python tests of the table generator call it):
 Raw scalars are those of :mod:`iswhm_dsl.targets.base` (ints, numpy.float32, (m, e) tuples);
 ``target.to_fraction`` / ``target.posterior_to_fraction`` give their exact values.
 
-The sequence is the contract's: upward left folds in stored topological order; downward d[root] =
+The sequence is the contract's: upward left folds (:func:`upward_fold`) in stored topological order; downward d[root] =
 ONE, then for i = n-1..0 ADD children get ``d[c] = add(d[c], d[i])`` and MUL children
 ``d[cj] = add(d[cj], mul(d[i], other_j))`` with ``other_j`` from left-fold prefixes and right-fold
 suffixes. Skipping nodes whose d is zero changes nothing: add(x, 0) = x and mul(0, y) = 0 exactly in
@@ -97,6 +97,17 @@ class Plan:
                          else [] for i in range(self.n)]
 
 
+def upward_fold(kids, value, op):
+    """The upward value of an inner node as the C evaluator computes it, the one order every walk that must
+    match it follows (emulation, bounds, lookups, exact references): the left fold
+    op(..op(op(value(c_0), value(c_1)), value(c_2)).., value(c_k-1)) over its children in their stored order.
+    ``op`` is the node's operation on whatever the walk carries (raw words, ranges, error terms, polynomials)."""
+    acc = value(kids[0])
+    for c in kids[1:]:
+        acc = op(acc, value(c))
+    return acc
+
+
 def mul_others(kids: list, pos: list, v: list, mul) -> list:
     """other_j for the positions ``pos`` of a MUL node's children (k >= 2), by the contract's folds:
     prefixes pre_1.. only up to max(pos), suffixes suf_(k-2).. only down to min(pos)."""
@@ -126,12 +137,7 @@ def upward_raw(plan: Plan, target: Target, lam: list) -> list:
         elif o == _PARAM:
             v[i] = plan.param[i]
         else:
-            kids = plan.kids[i]
-            acc = v[kids[0]]
-            f = add if o == _ADD else mul
-            for c in kids[1:]:
-                acc = f(acc, v[c])
-            v[i] = acc
+            v[i] = upward_fold(plan.kids[i], v.__getitem__, add if o == _ADD else mul)
     return v
 
 
@@ -263,12 +269,7 @@ def _batch_block(plan: Plan, circuit: Circuit, target: Target, obs: np.ndarray, 
         elif o == _PARAM:
             v[i] = target.vfull(plan.param[i], N)
         else:
-            kids = plan.kids[i]
-            acc = v[kids[0]]
-            f = add if o == _ADD else mul
-            for c in kids[1:]:
-                acc = f(acc, v[c])
-            v[i] = acc
+            v[i] = upward_fold(plan.kids[i], v.__getitem__, add if o == _ADD else mul)
     zero = target.vfull(target.zero, N)
     d: list = [zero] * plan.n
     d[plan.root] = target.vfull(target.one, N)

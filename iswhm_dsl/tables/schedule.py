@@ -13,6 +13,7 @@ from functools import cached_property
 from typing import TYPE_CHECKING
 
 from iswhm_dsl.ac.circuit import Op
+from iswhm_dsl.tables.emulate import upward_fold
 from iswhm_dsl.tables.work_buffer import DLayout, VLayout, d_layout, v_layout
 
 if TYPE_CHECKING:
@@ -273,12 +274,7 @@ class Schedule:
             return val[c]
 
         def fold(i: int):
-            kids = self.kids(i)
-            f = t.add if self.op[i] == _ADD else t.mul
-            acc = value(kids[0])
-            for c in kids[1:]:
-                acc = f(acc, value(c))
-            return acc
+            return upward_fold(self.kids(i), value, t.add if self.op[i] == _ADD else t.mul)
 
         for i in range(self.n_nodes):             # stored order: children first
             if local[i] == var:

@@ -35,12 +35,13 @@ enforced.
 from __future__ import annotations
 
 import math
+import operator
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.tables.emulate import Plan, mul_others
+from iswhm_dsl.tables.emulate import Plan, mul_others, upward_fold
 from iswhm_dsl.targets.base import FixedTarget, Target
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
@@ -103,13 +104,10 @@ def fixed_ranges(circuit: Circuit, target: FixedTarget, served=None) -> FixedRan
         elif o == _PARAM:
             v[i] = plan.param[i]
         else:
-            kids = plan.kids[i]
-            acc = v[kids[0]]
-            top = acc
-            for c in kids[1:]:
-                acc = acc + v[c] if o == _ADD else mul(acc, v[c])
-                top = max(top, acc)
-            v[i] = acc
+            kids, steps = plan.kids[i], []
+            f = operator.add if o == _ADD else mul
+            v[i] = upward_fold(kids, v.__getitem__, lambda a, b: _record(steps, f(a, b)))
+            top = max([v[kids[0]]] + steps)
         up_hi[i] = v[i] if o < _ADD else top
     d = [0] * n
     d[plan.root] = one
@@ -179,6 +177,11 @@ class AbsErrors:
     r_div: Fraction
 
 
+def _add_abs(a, b):
+    """(M, e, exact01) of a sum (q addition is exact: the errors add)."""
+    return (up(a[0] + b[0]), a[1] + b[1], False)
+
+
 def _mul_abs(a, b, r):
     """(M, e, exact01) of a product from its operands' (M, e, exact01)."""
     Ma, ea, xa = a
@@ -204,12 +207,7 @@ def fixed_abs_errors(circuit: Circuit, target: FixedTarget, served=None) -> AbsE
             conv = abs(target.to_fraction(plan.param[i]) - theta)
             val[i] = (up(theta), up(conv), theta in (0, 1))
         else:
-            kids = plan.kids[i]
-            acc = val[kids[0]]
-            for c in kids[1:]:
-                b = val[c]
-                acc = (up(acc[0] + b[0]), acc[1] + b[1], False) if o == _ADD else _mul_abs(acc, b, r)
-            val[i] = acc
+            val[i] = upward_fold(plan.kids[i], val.__getitem__, _add_abs if o == _ADD else lambda a, b: _mul_abs(a, b, r))
     zero = (Fraction(0), Fraction(0), True)
     dv: list = [zero] * n
     count = [0] * n
@@ -341,11 +339,8 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
             val[i] = (0 if exact else 1, theta in (0, 1), math.log2(theta) if theta > 0 else None, up(theta), alpha)
             seen(i, val[i])
         else:
-            kids = plan.kids[i]
-            acc = val[kids[0]]
-            for c in kids[1:]:
-                acc = add(acc, val[c], i) if o == _ADD else mul(acc, val[c], i)
-            val[i] = acc
+            val[i] = upward_fold(plan.kids[i], val.__getitem__,
+                                 lambda a, b, i=i, o=o: add(a, b, i) if o == _ADD else mul(a, b, i))
     dv: list = [None] * n
     dv[plan.root] = (0, True, 0.0, Fraction(1), Fraction(0))
 

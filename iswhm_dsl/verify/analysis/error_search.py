@@ -13,13 +13,14 @@ floor (q formats) or with P(e) = 0 is excluded: no bound is claimed there.
 from __future__ import annotations
 
 import itertools
+import operator
 from dataclasses import dataclass
 from fractions import Fraction
 
 import numpy as np
 
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.tables.emulate import run_batch
+from iswhm_dsl.tables.emulate import run_batch, upward_fold
 from iswhm_dsl.targets.base import Target
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
@@ -74,11 +75,7 @@ def exact_posteriors(circuit: Circuit, observed) -> tuple[Fraction, dict[int, Fr
         elif o == _PARAM:
             v[i] = circuit.param_exact[i]
         else:
-            kids = ch[offs[i]:offs[i + 1]]
-            acc = v[kids[0]]
-            for c in kids[1:]:
-                acc = acc + v[c] if o == _ADD else acc * v[c]
-            v[i] = acc
+            v[i] = upward_fold(ch[offs[i]:offs[i + 1]], v.__getitem__, operator.add if o == _ADD else operator.mul)
     d: list = [Fraction(0)] * n
     d[circuit.root] = Fraction(1)
     for i in range(n - 1, -1, -1):

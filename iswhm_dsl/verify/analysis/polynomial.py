@@ -157,6 +157,7 @@ def circuit_poly(circuit, R: Ring, term_cap: int):
     PARAM nodes standing for one free entry become that entry's symbol; others their exact value.
     """
     from iswhm_dsl.ac.circuit import Op
+    from iswhm_dsl.tables.emulate import upward_fold
 
     n = circuit.n_nodes
     offs, ch = circuit.offsets.tolist(), circuit.children.tolist()
@@ -181,12 +182,14 @@ def circuit_poly(circuit, R: Ring, term_cap: int):
         kids = ch[offs[i]:offs[i + 1]]
         if o not in (ADD, MUL):
             raise ValueError(f"node {i}: {Op(o).name} cannot be expanded as a polynomial")
-        acc = vals[kids[0]]
-        for k in kids[1:]:
-            acc = acc * vals[k] if o == MUL else acc + vals[k]
-            if len(acc) > term_cap:
+
+        def step(a, b, i=i, o=o):
+            out = a * b if o == MUL else a + b
+            if len(out) > term_cap:
                 raise TooManyTerms(f"node {i} expands to more than {term_cap} terms")
-        vals[i] = acc
+            return out
+
+        vals[i] = upward_fold(kids, vals.__getitem__, step)
         for k in kids:
             uses[k] -= 1
             if uses[k] == 0 and k != circuit.root:
