@@ -25,7 +25,7 @@ from iswhm_dsl.verify.findings import Finding, Location, Rule, sort_key
 
 # Checks that live in modules written later; "module:Class". Missing modules are skipped.
 OPTIONAL_CHECKS: tuple[str, ...] = (
-    "iswhm_dsl.verify.analysis.bounds:BoundsCheck",
+    "iswhm_dsl.verify.checks.bounds:BoundsCheck",
     "iswhm_dsl.verify.checks.tables:TablesCheck",
 )
 

@@ -21,7 +21,8 @@ from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
 from iswhm_dsl.tables.emulate import Plan, downward_raw, upward_raw
 from iswhm_dsl.targets.base import FixedTarget, get_target
-from iswhm_dsl.verify.analysis import bounds, error_search
+from iswhm_dsl.verify.analysis import abs_error, bounds, error_search
+from iswhm_dsl.verify.analysis.dyadic import up
 
 ROOT = Path(__file__).resolve().parents[2]
 ROVER = ROOT / "specs" / "rover" / "rover.yaml"
@@ -46,7 +47,7 @@ def verify_json(args, capsys):
 
 @given(st.fractions(min_value=0, max_value=10 ** 6, max_denominator=10 ** 9))
 def test_up_rounds_upward_to_a_short_dyadic(x):
-    y = bounds.up(x)
+    y = up(x)
     assert y >= x and (y - x) <= abs(x) * Fraction(1, 2 ** 62)
     assert y.denominator & (y.denominator - 1) == 0
 
@@ -151,9 +152,9 @@ def test_floor_is_where_the_requested_bound_holds():
         assert s.p_min <= tb.floor
         # the floor is tight for the worst slot: a bit lower and its bound exceeds eps
     worst = max(tb.slots, key=lambda s: s.p_min)
-    errs = bounds.fixed_abs_errors(c, get_target("q31@30"))
+    errs = abs_error.fixed_abs_errors(c, get_target("q31@30"))
     lower = worst.p_min * Fraction(999, 1000)
-    assert bounds.q_posterior_bound(errs.e_d[worst.node], errs.e_f, errs.r_div, lower) > Fraction(1, 10 ** 4)
+    assert abs_error.q_posterior_bound(errs.e_d[worst.node], errs.e_f, errs.r_div, lower) > Fraction(1, 10 ** 4)
     # the runtime threshold guarantees P(e) >= floor for unflagged evidence
     assert Fraction(tb.floor_raw, 1 << 30) - tb.e_f >= tb.floor
 
@@ -265,7 +266,7 @@ def test_floor_for_states_a_bound_that_really_holds_at_that_floor():
     """The floor is where the *stated* (rounded-up) bound is <= eps, not only the exact one."""
     from fractions import Fraction
 
-    from iswhm_dsl.verify.analysis.bounds import q_floor_for, q_posterior_bound
+    from iswhm_dsl.verify.analysis.abs_error import q_floor_for, q_posterior_bound
 
     cases = [(Fraction(3, 7) * Fraction(1, 2**28), Fraction(5, 11) * Fraction(1, 2**29), Fraction(1, 2**31),
               Fraction(1, 10_000)),

@@ -13,24 +13,8 @@ the sequence once at all-ONE with unbounded integers and records each maximum; i
 no operation wraps at any evidence (``q-add-exact``, ``q-mul-fits``), so the C words hold exactly
 these unbounded values — that is the no-overflow proof. ISW601 names the first node where it fails.
 
-**Absolute error (q formats; ProbLP).** For each intermediate x: M(x) >= max over evidence of the
-exact value (exact arithmetic at all-ONE, rounded up) and e(x) >= |computed - exact| for every
-evidence set. mul: e = Ma*eb + Mb*ea + ea*eb + 2^-(F+1) (``q-mul-round``), except that a factor that
-is exactly 0 or ONE (an indicator, a parameter 0 or 1) makes the product exact; add: e = ea + eb
-(``q-add-exact``); parameter: its exact conversion error (<= 2^-(F+1)). Posterior of slot x at
-P(e) >= p: |P~ - P| <= (e_d + P*e_f)/(p - e_f) + 2^-(F+1) (``q-div-round``), with P <= 1.
-
-**Relative error (float32, bfp32).** Each rounding multiplies by (1 + delta), |delta| <= u; a count k
-per intermediate (mul: ka + kb + 1, add: max(ka, kb) + 1, an exact 0/ONE factor adds none) bounds the
-computed value within [(1-u)^k, (1+u)^k] times the exact one. The posterior ratio then lies in
-[(1-u)^kd / (1+u)^kf, (1+u)^kd / (1-u)^kf] times P, plus the division's rounding. That holds for every
-evidence set, with no floor, provided no result underflows: :func:`relative_counts` also propagates a
-lower bound on every nonzero exact value (mul: product, add: minimum) and checks the float32 normal
-range (and the bfp32 exponent range). When float32 can underflow, every operation also gets an
-absolute error <= 2^-150 (half the smallest subnormal), propagated like ProbLP's absolute rule, and
-the posterior bound then needs a floor: the P(e) at which those terms add <= 1/1024 of the relative
-bound (about 1e-35 on the rover). The float32 runtime flags only f = 0, so that floor is reported, not
-enforced.
+The absolute error of the q formats is :mod:`iswhm_dsl.verify.analysis.abs_error`, the relative error of
+float32 and bfp32 :mod:`iswhm_dsl.verify.analysis.relative_error`; :func:`analyse` combines them per target.
 """
 from __future__ import annotations
 
@@ -39,29 +23,22 @@ import operator
 from dataclasses import dataclass, field
 from fractions import Fraction
 
-
 from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.tables.emulate import Plan, mul_others, upward_fold
 from iswhm_dsl.targets.base import FixedTarget, Target
+from iswhm_dsl.verify.analysis.abs_error import fixed_abs_errors, q_floor_for, q_posterior_bound
+from iswhm_dsl.verify.analysis.dyadic import up
+from iswhm_dsl.verify.analysis.relative_error import (
+    RelCounts,
+    relative_counts,
+    relative_posterior_bound,
+    underflow_extra,
+    underflow_floor,
+    underflow_free,
+)
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
 DEFAULT_EPS = Fraction(1, 100)       # posterior error the floor is chosen for when none is requested
-
-
-def up(x: Fraction, bits: int = 64) -> Fraction:
-    """The smallest dyadic with ``bits`` significant bits that is >= x (keeps bound arithmetic small)."""
-    x = Fraction(x)
-    if x <= 0:
-        return x
-    n, d = x.numerator, x.denominator
-    if d & (d - 1) == 0 and n.bit_length() <= bits:
-        return x
-    k = bits - (n.bit_length() - d.bit_length())
-    if k >= 0:
-        q = -((-n << k) // d)
-        return Fraction(q, 1 << k)
-    q = -((-n) // (d << -k))
-    return Fraction(q << -k)
 
 
 # ---- ranges --------------------------------------------------------------------------------------
@@ -165,247 +142,6 @@ def widest_safe_target(circuit: Circuit, target: Target, served=None) -> Target:
 def _record(seen: list, x):
     seen.append(x)
     return x
-
-
-# ---- absolute error (q formats) ------------------------------------------------------------------
-@dataclass
-class AbsErrors:
-    """e_f bounds |f~ - P(e)|; e_d[node] bounds |d~ - df/dv| for every node; r_div the division rounding."""
-
-    e_f: Fraction
-    e_d: list[Fraction]
-    r_div: Fraction
-
-
-def _add_abs(a, b):
-    """(M, e, exact01) of a sum (q addition is exact: the errors add)."""
-    return (up(a[0] + b[0]), a[1] + b[1], False)
-
-
-def _mul_abs(a, b, r):
-    """(M, e, exact01) of a product from its operands' (M, e, exact01)."""
-    Ma, ea, xa = a
-    Mb, eb, xb = b
-    if xa:
-        return (Mb, eb, xb)
-    if xb:
-        return (Ma, ea, False)
-    return (up(Ma * Mb), up(Ma * eb + Mb * ea + ea * eb + r), False)
-
-
-def fixed_abs_errors(circuit: Circuit, target: FixedTarget, served=None) -> AbsErrors:
-    plan = Plan(circuit, target, served)
-    r = Fraction(1, 1 << (target.frac_bits + 1))
-    n = plan.n
-    val: list = [None] * n
-    for i in range(n):
-        o = plan.op[i]
-        if o == _IND:
-            val[i] = (Fraction(1), Fraction(0), True)
-        elif o == _PARAM:
-            theta = circuit.param_exact[i]
-            conv = abs(target.to_fraction(plan.param[i]) - theta)
-            val[i] = (up(theta), up(conv), theta in (0, 1))
-        else:
-            val[i] = upward_fold(plan.kids[i], val.__getitem__, _add_abs if o == _ADD else lambda a, b: _mul_abs(a, b, r))
-    zero = (Fraction(0), Fraction(0), True)
-    dv: list = [zero] * n
-    count = [0] * n
-    dv[plan.root] = (Fraction(1), Fraction(0), True)
-
-    def accumulate(c: int, term) -> None:
-        if count[c] == 0:
-            dv[c] = term
-        else:
-            M, e, _ = dv[c]
-            dv[c] = (up(M + term[0]), e + term[1], False)
-        count[c] += 1
-
-    for i in range(n - 1, -1, -1):
-        pos = plan.need_pos[i]
-        if not pos or dv[i][:2] == (0, 0):
-            continue
-        kids, di = plan.kids[i], dv[i]
-        if plan.op[i] == _ADD or len(kids) == 1:
-            for j in pos:
-                accumulate(kids[j], di)
-            continue
-        for j, other in zip(pos, mul_others(kids, pos, val, lambda a, b: _mul_abs(a, b, r))):
-            accumulate(kids[j], _mul_abs(di, other, r))
-    return AbsErrors(val[plan.root][1], [x[1] for x in dv], r)
-
-
-def q_posterior_bound(e_d: Fraction, e_f: Fraction, r_div: Fraction, p: Fraction) -> Fraction:
-    """|P~ - P| for one slot when P(e) >= p (1 when p does not exceed e_f)."""
-    if p <= e_f:
-        return Fraction(1)
-    return min(Fraction(1), up((e_d + e_f) / (p - e_f) + r_div))
-
-
-def q_floor_for(e_d: Fraction, e_f: Fraction, r_div: Fraction, eps: Fraction) -> Fraction | None:
-    """Smallest P(e) floor at which the slot's bound is <= eps (None when no floor <= 1 achieves it)."""
-    if eps <= r_div:
-        return None
-    p = up(e_f + (e_d + e_f) / (eps - r_div))
-    if p == 0:                      # an exact circuit (no rounding before the division): any P(e) > 0 works,
-        p = Fraction(1, 2 ** 64)    # and the flag then fires for f = 0 only (floor_raw rounds up to 1)
-    # The stated bound is itself rounded up (to 64 significant bits), which can put it a hair above
-    # eps at exactly this floor; raise the floor a step at a time until the stated bound holds.
-    for _ in range(64):
-        if p + e_f > 1:
-            return None
-        if q_posterior_bound(e_d, e_f, r_div, p) <= eps:
-            return p
-        p = up(p + p / (1 << 60))
-    return None
-
-
-# ---- relative error (float32, bfp32) -------------------------------------------------------------
-@dataclass
-class RelCounts:
-    """Rounding counts of f and of every node's derivative; the smallest log2 of a computed nonzero."""
-
-    k_f: int
-    k_d: list[int]
-    min_log2: float                 # lower bound on log2 of every nonzero intermediate (computed)
-    min_log2_node: int
-    u: Fraction
-    a_f: Fraction = Fraction(0)     # float32: absolute (underflow) error bound of f
-    a_d: list = field(default_factory=list)   # ... and of every node's derivative
-
-
-FLOAT32_ETA = Fraction(1, 2 ** 150)      # half the smallest subnormal: absolute rounding below the normal range
-
-
-def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
-    """Rounding counts (and, for float32, absolute underflow terms) of every intermediate.
-
-    Each record is (k, exact01, log2 lower bound of a nonzero exact value, M, a): the computed value
-    is exact * rho + alpha with rho in [(1-u)^k, (1+u)^k] and |alpha| <= a, M >= the exact value.
-    Below float32's normal range an operation rounds with an absolute error <= 2^-150 (``a``); bfp32
-    has no such range inside its exponent bounds (a = 0).
-    """
-    plan = Plan(circuit, target, served)
-    u = target.u_add if target.kind == "bfp" else target.u
-    eta = FLOAT32_ETA if target.kind == "float" else Fraction(0)
-    shrink = math.log2(1 - float(u)) * (1 + 1e-9)        # log2(1-u), rounded down
-    n = plan.n
-    worst = [math.inf, -1]
-    grow: dict[int, Fraction] = {}
-
-    def g(k: int) -> Fraction:
-        if k not in grow:
-            grow[k] = up((1 + u) ** k)
-        return grow[k]
-
-    def seen(node, rec):
-        k, lg = rec[0], rec[2]
-        if lg is not None:
-            low = lg + k * shrink - 1e-9
-            if low < worst[0]:
-                worst[0], worst[1] = low, node
-
-    def mul(a, b, node):
-        ka, xa, la, Ma, aa = a
-        kb, xb, lb, Mb, ab = b
-        lg = None if la is None or lb is None else la + lb
-        if xa:
-            return (kb, xb, lg, Mb, ab)
-        if xb:
-            return (ka, False, lg, Ma, aa)
-        alpha = Fraction(0)
-        if eta:
-            alpha = up((Ma * g(ka) * ab + Mb * g(kb) * aa + aa * ab) * (1 + u) + eta)
-        out = (ka + kb + 1, False, lg, up(Ma * Mb), alpha)
-        seen(node, out)
-        return out
-
-    def add(a, b, node):
-        lg = min((x for x in (a[2], b[2]) if x is not None), default=None)
-        alpha = up((a[4] + b[4]) * (1 + u) + eta) if eta else Fraction(0)
-        out = (max(a[0], b[0]) + 1, False, lg, up(a[3] + b[3]), alpha)
-        seen(node, out)
-        return out
-
-    val: list = [None] * n
-    for i in range(n):
-        o = plan.op[i]
-        if o == _IND:
-            val[i] = (0, True, 0.0, Fraction(1), Fraction(0))
-        elif o == _PARAM:
-            theta = circuit.param_exact[i]
-            exact = target.to_fraction(plan.param[i]) == theta
-            alpha = eta if 0 < theta < Fraction(2) ** -126 else Fraction(0)
-            val[i] = (0 if exact else 1, theta in (0, 1), math.log2(theta) if theta > 0 else None, up(theta), alpha)
-            seen(i, val[i])
-        else:
-            val[i] = upward_fold(plan.kids[i], val.__getitem__,
-                                 lambda a, b, i=i, o=o: add(a, b, i) if o == _ADD else mul(a, b, i))
-    dv: list = [None] * n
-    dv[plan.root] = (0, True, 0.0, Fraction(1), Fraction(0))
-
-    def accumulate(c, term, node):
-        dv[c] = term if dv[c] is None else add(dv[c], term, node)
-
-    for i in range(n - 1, -1, -1):
-        pos = plan.need_pos[i]
-        if not pos or dv[i] is None:
-            continue
-        kids, di = plan.kids[i], dv[i]
-        if plan.op[i] == _ADD or len(kids) == 1:
-            for j in pos:
-                accumulate(kids[j], di, i)
-            continue
-        for j, other in zip(pos, mul_others(kids, pos, val, lambda a, b, i=i: mul(a, b, i))):
-            accumulate(kids[j], mul(di, other, i), i)
-    k_d = [x[0] if x is not None else 0 for x in dv]
-    a_d = [x[4] if x is not None else Fraction(0) for x in dv]
-    return RelCounts(val[plan.root][0], k_d, worst[0], worst[1], u, val[plan.root][4], a_d)
-
-
-def underflow_extra(target: Target, counts: RelCounts, node: int, p: Fraction) -> Fraction:
-    """float32: the posterior error the absolute (underflow) terms add when P(e) >= p."""
-    u = target.u
-    k_d, k_f = counts.k_d[node], counts.k_f
-    a_d, a_f = counts.a_d[node], counts.a_f
-    R = (1 + u) ** k_d / (1 - u) ** k_f
-    den = p * (1 - u) ** k_f - a_f
-    if den <= 0:
-        return Fraction(1)
-    return up((a_d + R * a_f) / den * (1 + u) + FLOAT32_ETA)
-
-
-def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fraction) -> Fraction:
-    """Smallest P(e) at which :func:`underflow_extra` is <= ``budget`` (> 2^-150)."""
-    u = target.u
-    k_d, k_f = counts.k_d[node], counts.k_f
-    R = (1 + u) ** k_d / (1 - u) ** k_f
-    a_d, a_f = counts.a_d[node], counts.a_f
-    return up(((a_d + R * a_f) * (1 + u) / (budget - FLOAT32_ETA) + a_f) / (1 - u) ** k_f)
-
-
-def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
-    """|P~ - P| for every evidence set with P(e) > 0 (P <= 1), including the division's rounding."""
-    u = target.u_add if target.kind == "bfp" else target.u
-    hi = (1 + u) ** k_d / (1 - u) ** k_f
-    lo = (1 - u) ** k_d / (1 + u) ** k_f
-    if target.kind == "bfp":
-        lo = lo * (1 - Fraction(1, 1 << 31))          # truncating division, then Q1.31 rounding
-        rel = max(hi - 1, 1 - lo)
-        return min(Fraction(1), up(rel + Fraction(1, 1 << 32)))
-    hi, lo = hi * (1 + u), lo * (1 - u)                 # float32 division rounds once
-    return min(Fraction(1), up(max(hi - 1, 1 - lo)))
-
-
-FLOAT32_MIN_NORMAL_LOG2 = -126
-BFP_MIN_EXPONENT = -(1 << 30)        # ea + eb must stay inside int32
-
-
-def underflow_free(target: Target, counts: RelCounts) -> bool:
-    """Whether every nonzero intermediate stays in the range where the relative model holds."""
-    if target.kind == "float":
-        return counts.min_log2 >= FLOAT32_MIN_NORMAL_LOG2
-    return counts.min_log2 - 33 >= BFP_MIN_EXPONENT
 
 
 # ---- per target ----------------------------------------------------------------------------------
@@ -557,15 +293,5 @@ def describe_floor(tb: TargetBounds) -> str:
     return f"P(e) >= {float(tb.floor):.3g} (runtime flag: f < {tb.floor_raw} raw)"
 
 
-__all__ = ["AbsErrors", "DEFAULT_EPS", "FixedRanges", "Overflow", "RelCounts", "SlotBound", "TargetBounds",
-           "analyse", "choose_frac_bits", "fixed_abs_errors", "fixed_ranges", "q_floor_for", "q_posterior_bound",
-           "relative_counts", "relative_posterior_bound", "up"]
-
-
-def __getattr__(name: str):
-    """The pipeline plug-in lives in bounds_check (imported lazily: it imports this module)."""
-    if name == "BoundsCheck":
-        from iswhm_dsl.verify.checks.bounds import BoundsCheck
-
-        return BoundsCheck
-    raise AttributeError(name)
+__all__ = ["DEFAULT_EPS", "FixedRanges", "Overflow", "SlotBound", "TargetBounds", "analyse", "choose_frac_bits",
+           "fixed_ranges", "largest_safe_frac_bits", "served_of", "widest_safe_target"]
