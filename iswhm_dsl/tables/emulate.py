@@ -74,8 +74,9 @@ def derivative_needs(circuit: Circuit, served=None) -> list[bool]:
     return need
 
 
-class Plan:
-    """Plain lists of the circuit, read once (``served``: see :func:`derivative_needs`)."""
+class FlatCircuit:
+    """The circuit as plain lists, read once: children, parameters in the target's raw format, slots and
+    derivative needs (``served``: see :func:`derivative_needs`)."""
 
     def __init__(self, circuit: Circuit, target: Target, served=None):
         if np.any(circuit.op > _MUL):
@@ -126,7 +127,7 @@ def mul_others(kids: list, pos: list, v: list, mul) -> list:
     return [pre[j] if j == k - 1 else suf[j] if j == 0 else mul(pre[j], suf[j]) for j in pos]
 
 
-def upward_raw(plan: Plan, target: Target, lam: list) -> list:
+def upward_raw(plan: FlatCircuit, target: Target, lam: list) -> list:
     """v[i] for every node (scalar raw values); ``lam[i]`` is read at INDICATOR nodes."""
     mul, add = target.mul, target.add
     v = [None] * plan.n
@@ -145,7 +146,7 @@ def _is_zero(target: Target, x) -> bool:
     return (x[0] == 0) if target.kind == "bfp" else (x == 0)
 
 
-def downward_raw(plan: Plan, target: Target, v: list) -> list:
+def downward_raw(plan: FlatCircuit, target: Target, v: list) -> list:
     """d[i] = df/dv_i for every needed node (scalar raw values; 0 elsewhere), by the contract's pruned
     prefix/suffix sequence."""
     mul, add = target.mul, target.add
@@ -176,7 +177,7 @@ class FixedPointRuntime:
         self.target = target
         self.floor_raw = int(floor_raw)
         self.clamps = dict(clamps or {})
-        self._plan = Plan(circuit, target, served)
+        self._plan = FlatCircuit(circuit, target, served)
         self.observed = [-1] * len(circuit.var_names)
         self.v: list | None = None
         self.d: list | None = None
@@ -257,7 +258,7 @@ def _vzero_mask(target: Target, x) -> np.ndarray:
     return (x[0] == 0) if target.kind == "bfp" else (x == 0)
 
 
-def _batch_block(plan: Plan, circuit: Circuit, target: Target, obs: np.ndarray, floor_raw: int):
+def _batch_block(plan: FlatCircuit, circuit: Circuit, target: Target, obs: np.ndarray, floor_raw: int):
     N = obs.shape[0]
     lam = _lambda_vectors(circuit, target, obs)
     mul, add = target.vmul, target.vadd
@@ -309,7 +310,7 @@ def run_batch(circuit: Circuit, target: Target, evidence, clamps: Mapping[int, i
     for v, s in (clamps or {}).items():
         col = ev[:, v]
         col[col < 0] = s
-    plan = Plan(circuit, target, served)
+    plan = FlatCircuit(circuit, target, served)
     parts = [_batch_block(plan, circuit, target, ev[a:a + block], floor_raw)
              for a in range(0, ev.shape[0], block)]
     return {"f": np.concatenate([p[0] for p in parts]), "d": np.concatenate([p[1] for p in parts]),

@@ -314,7 +314,7 @@ def test_reduced_downward_view_gives_the_contracts_terms(rover, target):
     child's other_j equals the reduced view's (the view of one child: ONE, so the term mul(d, ONE) is d),
     and with v[lambda] = ZERO every other_j is ZERO."""
     from oracles.c_harness import sample_evidence
-    from iswhm_dsl.tables.emulate import Plan, mul_others, upward_raw
+    from iswhm_dsl.tables.emulate import FlatCircuit, mul_others, upward_raw
 
     model, circuit = rover
     t = make(rover, target)
@@ -323,7 +323,7 @@ def test_reduced_downward_view_gives_the_contracts_terms(rover, target):
     guarded = [i for i in t.down if t.schedule.down_lambda(i) is not None]
     assert guarded and all(t.op[i] == Op.MUL for i in guarded)
     c = leaves_first(circuit)
-    plan = Plan(c, tg, t.served_vars)
+    plan = FlatCircuit(c, tg, t.served_vars)
     clamps = clamps_of(model)
     rng = np.random.default_rng(5)
     values = []

@@ -19,7 +19,7 @@ from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.ac.circuit import Op, make_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import c_render, telemetry
-from iswhm_dsl.tables.emulate import Plan, clamps_of, downward_raw, run_batch, upward_raw
+from iswhm_dsl.tables.emulate import FlatCircuit, clamps_of, downward_raw, run_batch, upward_raw
 from iswhm_dsl.tables.layout import build_tables, circuit_of, leaves_first, same_word
 from iswhm_dsl.tables.schedule import DN_GUARD, UP_MUL_SELECT
 from iswhm_dsl.targets.base import get_target
@@ -169,7 +169,7 @@ def test_lookup_rows_are_the_emulated_upward_values(name, target):
     that node when only its variable is observed in that state, or nothing is observed (the last row)."""
     t = tables(name, target)
     tg = t.target
-    plan = Plan(circuit_of(t), tg)
+    plan = FlatCircuit(circuit_of(t), tg)
     assert len(t.schedule.lookups) == t.lk_ofs[-1] > 0
     for v in range(t.n_vars):
         a, b = t.var_slot[v], t.var_slot[v + 1]
@@ -215,7 +215,7 @@ def test_d_layout_frees_a_node_slot_when_it_is_processed():
 def _emulated_passes(circuit, target, t, row, clamps):
     """(v, d) of the emulation (contracts/fixedpoint.md) on one evidence row, in the tables' numbering."""
     c = leaves_first(circuit)                              # the tables' node numbering
-    plan = Plan(c, target, t.served_vars)
+    plan = FlatCircuit(c, target, t.served_vars)
     lam = []
     for i in range(c.n_nodes):
         if c.op[i] == Op.INDICATOR:

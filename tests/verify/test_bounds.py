@@ -19,7 +19,7 @@ from iswhm_dsl.cli import main
 from iswhm_dsl.ac.compiler import compile_circuit
 from iswhm_dsl.loader import load
 from iswhm_dsl.model import Kind
-from iswhm_dsl.tables.emulate import Plan, downward_raw, upward_raw
+from iswhm_dsl.tables.emulate import FlatCircuit, downward_raw, upward_raw
 from iswhm_dsl.targets.base import FixedTarget, get_target
 from iswhm_dsl.verify.analysis import abs_error, bounds, error_search
 from iswhm_dsl.verify.analysis.dyadic import up
@@ -59,7 +59,7 @@ def test_ranges_bound_every_evidence_set_exhaustively(seed):
     t = FixedTarget(word_bits=32, frac_bits=28, base="q31")
     ranges = bounds.fixed_ranges(c, t)
     assert not ranges.overflows
-    plan = Plan(c, t)
+    plan = FlatCircuit(c, t)
     worst_v = [0] * c.n_nodes
     worst_d = 0
     for row in itertools.product(*[range(-1, len(s)) for s in c.var_states]):
@@ -89,10 +89,10 @@ def test_overflow_node_really_overflows_in_the_emulation():
     c = compile_circuit(model)
     t = get_target("q15")
     node = bounds.fixed_ranges(c, t).overflows[0].node
-    plan = Plan(c, t)
+    plan = FlatCircuit(c, t)
     v = upward_raw(plan, t, [t.one] * plan.n)
     wide = FixedTarget(word_bits=32, frac_bits=15, base="q31")
-    v_wide = upward_raw(Plan(c, wide), wide, [wide.one] * plan.n)
+    v_wide = upward_raw(FlatCircuit(c, wide), wide, [wide.one] * plan.n)
     assert v_wide[node] >= 1 << 16 and v[node] != v_wide[node]   # the uint16 word wrapped
 
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.tables.emulate import Plan, mul_others, upward_fold
+from iswhm_dsl.tables.emulate import FlatCircuit, mul_others, upward_fold
 from iswhm_dsl.targets.base import FixedTarget
 from iswhm_dsl.verify.analysis.dyadic import up
 
@@ -46,7 +46,7 @@ def _mul_abs(a, b, r):
 
 
 def fixed_abs_errors(circuit: Circuit, target: FixedTarget, served=None) -> AbsErrors:
-    plan = Plan(circuit, target, served)
+    plan = FlatCircuit(circuit, target, served)
     r = Fraction(1, 1 << (target.frac_bits + 1))
     n = plan.n
     val: list = [None] * n

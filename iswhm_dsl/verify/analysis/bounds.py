@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.tables.emulate import Plan, mul_others, upward_fold
+from iswhm_dsl.tables.emulate import FlatCircuit, mul_others, upward_fold
 from iswhm_dsl.targets.base import FixedTarget, Target
 from iswhm_dsl.verify.analysis.abs_error import fixed_abs_errors, q_floor_for, q_posterior_bound
 from iswhm_dsl.verify.analysis.dyadic import up
@@ -67,7 +67,7 @@ class FixedRanges:
 def fixed_ranges(circuit: Circuit, target: FixedTarget, served=None) -> FixedRanges:
     """Run the sequence at all-ONE in unbounded integers, recording every intermediate's maximum (the
     downward pass pruned to the derivatives of ``served``, as the generated C runs it)."""
-    plan = Plan(circuit, target, served)
+    plan = FlatCircuit(circuit, target, served)
     F, one = target.frac_bits, 1 << target.frac_bits
     h = 1 << (F - 1)
     mul = lambda a, b: (a * b + h) >> F  # noqa: E731

@@ -58,7 +58,3 @@ def reduceat_add(a: np.ndarray, starts: np.ndarray, counts: np.ndarray) -> np.nd
         pos = np.flatnonzero(counts > k)
         out[pos] = add(out[pos], a[starts[pos] + k])
     return out
-
-
-def from_ints(values) -> np.ndarray:
-    return np.asarray([int(v) % P for v in np.ravel(values)], dtype=np.uint64).reshape(np.shape(values))

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 from fractions import Fraction
 
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.tables.emulate import Plan, mul_others, upward_fold
+from iswhm_dsl.tables.emulate import FlatCircuit, mul_others, upward_fold
 from iswhm_dsl.targets.base import Target
 from iswhm_dsl.verify.analysis.dyadic import up
 
@@ -50,7 +50,7 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
     Below float32's normal range an operation rounds with an absolute error <= 2^-150 (``a``); bfp32
     has no such range inside its exponent bounds (a = 0).
     """
-    plan = Plan(circuit, target, served)
+    plan = FlatCircuit(circuit, target, served)
     u = target.u_add if target.kind == "bfp" else target.u
     eta = FLOAT32_ETA if target.kind == "float" else Fraction(0)
     shrink = math.log2(1 - float(u)) * (1 + 1e-9)        # log2(1-u), rounded down
