@@ -1,4 +1,4 @@
-"""Bit-exact Python emulation of the generated C evaluator for every target (contracts/fixedpoint.md).
+"""Bit-exact Python emulation of the generated C evaluator for every target (docs/fixed-point.md).
 
 API (small on purpose; the C-vs-Python tests of the table generator call it):
 
@@ -28,7 +28,7 @@ ONE, then for i = n-1..0 ADD children get ``d[c] = add(d[c], d[i])`` and MUL chi
 suffixes. Skipping nodes whose d is zero changes nothing: add(x, 0) = x and mul(0, y) = 0 exactly in
 every target.
 
-Pruned downward pass (contracts/fixedpoint.md, Amendments): ``served`` lists the variables whose
+Pruned downward pass (docs/fixed-point.md, the operation sequence): ``served`` lists the variables whose
 derivatives (posteriors, retracted marginals) the build serves (``None``: every variable). Only nodes
 on a path to a served indicator (:func:`derivative_needs`) are visited, and a MUL node forms
 ``other_j`` (and its prefixes/suffixes only as far as needed) for the children that need it. Every

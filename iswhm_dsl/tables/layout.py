@@ -6,7 +6,7 @@ nodes in the circuit's stored topological order (:func:`leaves_first`; see docs/
 ========== ============== ==============================================================================
 array      length         meaning
 ========== ============== ==============================================================================
-op         n              0 INDICATOR, 1 PARAM, 2 ADD, 3 MUL (contracts/circuit.md)
+op         n              0 INDICATOR, 1 PARAM, 2 ADD, 3 MUL (docs/tables.md)
 ofs        n + 1          CSR: the children of node i are child[ofs[i]:ofs[i+1]]
 child      edges          child node indices (the circuit's deterministic order)
 arg        n              INDICATOR: its slot; PARAM: its index in param; 0 for inner nodes
@@ -48,8 +48,8 @@ post_d     slots          the d slot of every indicator slot (0: the ZERO word; 
 ========== ============== ==============================================================================
 
 The downward schedule is derived from ``derivatives``: "health" serves the derivatives (posteriors,
-retracted marginals) of the health variables only, "all" those of every variable (contracts/fixedpoint.md,
-Amendments: the pruned downward pass).
+retracted marginals) of the health variables only, "all" those of every variable (docs/fixed-point.md,
+the operation sequence: pruned downward).
 
 Each integer array uses the narrowest C type its values fit (:func:`ctype_for`). :meth:`Tables.check`
 names the row of the first inconsistency; :func:`circuit_of` is the inverse (tables + the exact

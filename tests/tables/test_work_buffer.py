@@ -213,7 +213,7 @@ def test_d_layout_frees_a_node_slot_when_it_is_processed():
 
 
 def _emulated_passes(circuit, target, t, row, clamps):
-    """(v, d) of the emulation (contracts/fixedpoint.md) on one evidence row, in the tables' numbering."""
+    """(v, d) of the emulation (docs/fixed-point.md) on one evidence row, in the tables' numbering."""
     c = leaves_first(circuit)                              # the tables' node numbering
     plan = FlatCircuit(c, target, t.served_vars)
     lam = []

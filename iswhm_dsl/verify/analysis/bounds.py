@@ -1,4 +1,4 @@
-"""Error bounds of the runtime targets over the contract's exact operation sequence (contracts/fixedpoint.md).
+"""Error bounds of the runtime targets over the contract's exact operation sequence (docs/fixed-point.md).
 
 Three analyses, each a walk over the circuit in the order the generated C executes (upward left
 folds; downward prefix/suffix products; posterior division):
