@@ -154,7 +154,7 @@ class Tables:
     def exact_add(self) -> bool:
         """The target's add is exact (q formats: integers mod 2^w), so d sums do not depend on the order
         of their terms: the downward schedule may be reordered and a first term needs no flag."""
-        return self.target.kind == "fixed"
+        return self.target.exact_add
 
     @property
     def n_health_states(self) -> int:

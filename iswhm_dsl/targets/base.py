@@ -54,6 +54,10 @@ class Target:
     name: str = ""
     kind: str = ""            # "fixed" | "float" | "bfp"
     word_bits: int = 0
+    exact_add = False         # addition exact (integers mod 2^w: the q formats)
+    has_floor = False         # posteriors certified above a P(e) floor, flagged below it (the q formats)
+    posterior_frac_bits = 0   # a raw posterior is an integer times 2^-posterior_frac_bits (float32: the value)
+    unit_roundoff: Fraction | None = None   # relative rounding unit of an operation (None: q formats, absolute)
 
     @property
     def one(self):
@@ -81,6 +85,8 @@ class FixedTarget(Target):
     frac_bits: int = 15
     base: str = "q15"
     kind: str = "fixed"
+    exact_add = True
+    has_floor = True
 
     def __post_init__(self):
         if not (1 <= self.frac_bits < self.word_bits):
@@ -94,6 +100,10 @@ class FixedTarget(Target):
     @property
     def mask(self) -> int:
         return (1 << self.word_bits) - 1
+
+    @property
+    def posterior_frac_bits(self) -> int:
+        return self.frac_bits
 
     @property
     def lsb(self) -> Fraction:
@@ -182,6 +192,7 @@ class Float32Target(Target):
     word_bits: int = 32
     name: str = "float32"
     u = Fraction(1, 1 << 24)
+    unit_roundoff = u
 
     def from_fraction(self, x: Fraction) -> np.float32:
         return _float32_from_fraction(x)
@@ -241,6 +252,8 @@ class BfpTarget(Target):
     name: str = "bfp32"
     u = Fraction(1, 1 << 31)                  # contract's per-rounding unit for mul
     u_add = Fraction(1, 1 << 31) + Fraction(1, 1 << 62)   # add: + alignment truncation
+    unit_roundoff = u_add                     # the larger of the two
+    posterior_frac_bits = 31                  # posteriors are Q1.31
 
     def from_fraction(self, x: Fraction) -> tuple[int, int]:
         x = Fraction(x)

@@ -131,7 +131,7 @@ def widest_safe_target(circuit: Circuit, target: Target, served=None) -> Target:
     """A q ``target`` with the most fractional bits (at most its own) that do not overflow ``circuit``:
     what a bare ``q15`` / ``q31`` means to ``iswhm tables`` and the simulator. Other targets, and a q
     target that no count fits (the bounds check then reports ISW601), come back unchanged."""
-    if target.kind != "fixed":
+    if not target.exact_add:
         return target
     F = largest_safe_frac_bits(circuit, target, served)
     if F is None or F == target.frac_bits:
@@ -185,7 +185,7 @@ class TargetBounds:
         t = self.target
         out = {"target": t.name, "kind": t.kind, "word_bits": t.word_bits,
                "frac_bits": getattr(t, "frac_bits", None), "posteriors": {}}
-        if t.kind == "fixed":
+        if t.has_floor:
             out.update(floor=str(self.floor), floor_float=float(self.floor), floor_raw=self.floor_raw,
                        e_f=str(self.e_f), overflow=bool(self.ranges and self.ranges.overflows))
         else:
@@ -224,7 +224,7 @@ def analyse(circuit: Circuit, target: Target, variables, eps: Fraction | None = 
     """
     slots = slot_nodes(circuit, variables)
     served = served_of(variables, derivatives)
-    if target.kind == "fixed":
+    if target.has_floor:
         ranges = fixed_ranges(circuit, target, served)
         errs = fixed_abs_errors(circuit, target, served)
         want = Fraction(eps) if eps is not None else DEFAULT_EPS

@@ -143,9 +143,7 @@ class Worst:
 
 def _posterior_scale(target: Target) -> float:
     """Value of one raw posterior unit (exact in float64 for every target)."""
-    if target.kind == "fixed":
-        return 2.0 ** -target.frac_bits
-    return 2.0 ** -31 if target.kind == "bfp" else 1.0
+    return 2.0 ** -target.posterior_frac_bits
 
 
 class _Evaluator:

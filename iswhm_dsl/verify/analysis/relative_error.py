@@ -51,7 +51,7 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
     has no such range inside its exponent bounds (a = 0).
     """
     plan = FlatCircuit(circuit, target, served)
-    u = target.u_add if target.kind == "bfp" else target.u
+    u = target.unit_roundoff
     eta = FLOAT32_ETA if target.kind == "float" else Fraction(0)
     shrink = math.log2(1 - float(u)) * (1 + 1e-9)        # log2(1-u), rounded down
     n = plan.n
@@ -151,7 +151,7 @@ def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fracti
 
 def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
     """|P~ - P| for every evidence set with P(e) > 0 (P <= 1), including the division's rounding."""
-    u = target.u_add if target.kind == "bfp" else target.u
+    u = target.unit_roundoff
     hi = (1 + u) ** k_d / (1 - u) ** k_f
     lo = (1 - u) ** k_d / (1 + u) ** k_f
     if target.kind == "bfp":
