@@ -142,10 +142,6 @@ def upward_raw(plan: FlatCircuit, target: Target, lam: list) -> list:
     return v
 
 
-def _is_zero(target: Target, x) -> bool:
-    return (x[0] == 0) if target.kind == "bfp" else (x == 0)
-
-
 def downward_raw(plan: FlatCircuit, target: Target, v: list) -> list:
     """d[i] = df/dv_i for every needed node (scalar raw values; 0 elsewhere), by the contract's pruned
     prefix/suffix sequence."""
@@ -155,7 +151,7 @@ def downward_raw(plan: FlatCircuit, target: Target, v: list) -> list:
     d[plan.root] = target.one
     for i in range(plan.n - 1, -1, -1):
         pos = plan.need_pos[i]
-        if not pos or _is_zero(target, d[i]):
+        if not pos or target.is_zero(d[i]):
             continue
         kids = plan.kids[i]
         di = d[i]
@@ -215,7 +211,7 @@ class FixedPointRuntime:
         self.v = upward_raw(plan, self.target, lam)
         self.f = self.v[plan.root]
         self.d = None
-        zero = _is_zero(self.target, self.f)
+        zero = self.target.is_zero(self.f)
         self.below_floor = bool(zero or (self.target.has_floor and self.f < self.floor_raw))
         return self.f
 
@@ -239,7 +235,7 @@ class FixedPointRuntime:
         x = self.circuit.indicator(v, self._state(v, state))
         q, flag = self.target.posterior(self.d[x], self.f, self.floor_raw)
         self.below_floor = bool(flag)
-        if _is_zero(self.target, self._lambda(x)):
+        if self.target.is_zero(self._lambda(x)):
             return self.target.posterior(self.target.zero, self.target.one)[0]
         return q
 
@@ -252,10 +248,6 @@ def _lambda_vectors(circuit: Circuit, target: Target, obs: np.ndarray) -> dict[i
         o = obs[:, int(circuit.ind_var[i])]
         out[i] = (o < 0) | (o == int(circuit.ind_state[i]))
     return {i: target.vwhere(m, one, zero) for i, m in out.items()}
-
-
-def _vzero_mask(target: Target, x) -> np.ndarray:
-    return (x[0] == 0) if target.kind == "bfp" else (x == 0)
 
 
 def _batch_block(plan: FlatCircuit, circuit: Circuit, target: Target, obs: np.ndarray, floor_raw: int):
@@ -293,7 +285,7 @@ def _batch_block(plan: FlatCircuit, circuit: Circuit, target: Target, obs: np.nd
     cols_d, cols_q = [], []
     for node in plan.slot_node:
         q, _ = target.vposterior(d[node], f, floor_raw)
-        lam_zero = _vzero_mask(target, lam[node])
+        lam_zero = target.is_zero(lam[node])
         q = np.where(lam_zero, 0, q)
         cols_d.append(target.vexport(d[node]))
         cols_q.append(target.posterior_export(q))

@@ -67,6 +67,10 @@ class Target:
     def zero(self):
         return self.from_fraction(Fraction(0))
 
+    def is_zero(self, x):
+        """Whether raw word(s) ``x`` are ZERO (a scalar, or elementwise on a vector)."""
+        return x == 0
+
     def __repr__(self) -> str:
         return f"<target {self.name}>"
 
@@ -254,6 +258,9 @@ class BfpTarget(Target):
     u_add = Fraction(1, 1 << 31) + Fraction(1, 1 << 62)   # add: + alignment truncation
     unit_roundoff = u_add                     # the larger of the two
     posterior_frac_bits = 31                  # posteriors are Q1.31
+
+    def is_zero(self, x):
+        return x[0] == 0                      # a zero mantissa (scalar (m, e), or the mantissa vector)
 
     def from_fraction(self, x: Fraction) -> tuple[int, int]:
         x = Fraction(x)

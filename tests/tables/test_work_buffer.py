@@ -228,10 +228,6 @@ def _emulated_passes(circuit, target, t, row, clamps):
     return v, downward_raw(plan, target, v)
 
 
-def _is_zero(target):
-    return (lambda x: x[0] == 0) if target.kind == "bfp" else (lambda x: x == 0)
-
-
 def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
     """Rows where a scheduled node has d = 0 while one of its terms would be a child's first term and
     that child later gets a nonzero term (the case a stale slot would break)."""
@@ -243,7 +239,7 @@ def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
             if t.dn_dc[dp] & 1:
                 first_of[ch] = node
             dp += 1
-    zero = _is_zero(target)
+    zero = target.is_zero
     rows = []
     for r in range(len(ev)):
         v, d = _emulated_passes(circuit, target, t, ev[r], clamps)
@@ -254,7 +250,7 @@ def _skipped_first_rows(t, circuit, target, ev, clamps) -> list[int]:
 
 def _zero_guard_rows(t, circuit, target, ev, clamps) -> list[int]:
     """Rows where a scheduled node with d != 0 is skipped because its guard (a left-out indicator) is ZERO."""
-    zero = _is_zero(target)
+    zero = target.is_zero
     rows = []
     for r in range(len(ev)):
         v, d = _emulated_passes(circuit, target, t, ev[r], clamps)
