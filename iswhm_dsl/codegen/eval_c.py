@@ -20,7 +20,8 @@ from string import Template
 
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.codegen.header import banner
-from iswhm_dsl.tables.layout import DN_GUARD, UP_MUL_SELECT, Tables, ctype_for
+from iswhm_dsl.tables.layout import Tables, ctype_for
+from iswhm_dsl.tables.schedule import DN_GUARD, UP_MUL_SELECT
 
 
 # ---- the op table ------------------------------------------------------------------------------------

@@ -48,6 +48,10 @@ class Target:
     literal_width: int = 10                 # C word literals per line of a generated const array
 
     @property
+    def is_zero(self, x):
+        """Whether raw word(s) ``x`` are ZERO (a scalar, or elementwise on a vector)."""
+        return x == 0
+
     def one(self):
         return self.from_fraction(Fraction(1))
 

@@ -66,6 +66,9 @@ class BfpTarget(Target):
             m, e = _M31, e + 1
         return m, e
 
+    def is_zero(self, x):
+        return x[0] == 0                      # a zero mantissa (scalar (m, e), or the mantissa vector)
+
     def mul(self, a, b):
         (ma, ea), (mb, eb) = a, b
         p = ma * mb
