@@ -47,11 +47,11 @@ class Target:
     unit_roundoff_add: Fraction | None = None   # likewise of one add
     literal_width: int = 10                 # C word literals per line of a generated const array
 
-    @property
     def is_zero(self, x):
         """Whether raw word(s) ``x`` are ZERO (a scalar, or elementwise on a vector)."""
         return x == 0
 
+    @property
     def one(self):
         return self.from_fraction(Fraction(1))
 
