@@ -1,6 +1,6 @@
 """The Circuit: an immutable arithmetic-circuit DAG held in flat NumPy arrays, in topological order.
 
-Every evaluator, the verifier and the table generator read only this (see contracts/circuit.md).
+Every evaluator, the verifier and the table generator read only this (docs/architecture.md, "The circuit").
 Children are stored CSR-style: the children of node ``i`` are ``children[offsets[i]:offsets[i+1]]``
 and every child index is smaller than its parent's, so a forward loop is an upward pass and a
 reversed loop a downward pass.

@@ -261,7 +261,7 @@ class TablesCheck(Check):
                                     f"{len(differ)} health variable(s); first {first}: recomputed "
                                     f"{got['posteriors'][first]['bound']}, certified {claimed}",
                                     Location(file=str(tpath), variable=first)))
-        if parsed.target.kind == "fixed" and parsed.floor_raw != tb.floor_raw:
+        if parsed.target.has_floor and parsed.floor_raw != tb.floor_raw:
             out.append(self.finding("ISW709", f"{parsed.model}_floor_raw is {parsed.floor_raw}, the certified floor "
                                     f"gives {tb.floor_raw}", Location(file=str(tpath))))
         if int(cert.get("floor_raw", -1)) != parsed.floor_raw:

@@ -104,7 +104,6 @@ def ctype_for(values) -> str:
 
 CTYPE_BYTES = {"uint8_t": 1, "int8_t": 1, "uint16_t": 2, "int16_t": 2, "uint32_t": 4, "int32_t": 4}
 # the posterior division's per-cycle state in the work buffer, by target kind (each C target's div_state)
-DIV_STATE_BYTES = {"fixed": 5, "bfp": 4, "float": 0}
 
 
 def c_identifier(name: str) -> str:
@@ -212,7 +211,12 @@ class Tables:
 
     @property
     def word_bytes(self) -> int:
-        return {"q15": 2}.get(getattr(self.target, "base", ""), 8 if self.target.kind == "bfp" else 4)
+        return self.target.word_bytes
+
+    @property
+    def div_state_bytes(self) -> int:
+        """Bytes of the posterior division's per-cycle state: the fields the target's C declares."""
+        return sum(CTYPE_BYTES[field.split()[0]] for field in self.target.c.div_state)
 
     def flash_bytes(self) -> dict[str, int]:
         """Bytes of every const table (what goes to flash / .rodata)."""
@@ -226,12 +230,12 @@ class Tables:
     def ram_bytes(self) -> dict[str, int]:
         """Bytes of the evaluator's static work buffer: v[] and d[] (slots by liveness, :attr:`Schedule.v_layout`,
         :attr:`Schedule.d_layout`), scratch, the observed state per variable, scalars (f, the posterior division's
-        per-cycle reciprocal state (DIV_STATE_BYTES) and three flags)."""
+        per-cycle reciprocal state (:attr:`div_state_bytes`) and three flags)."""
         w = self.word_bytes
         obs = CTYPE_BYTES[ctype_for([-1, max((self.var_slot[v + 1] - self.var_slot[v] for v in range(self.n_vars)),
                                              default=1)])]
         return {"v": self.n_v * w, "d": self.n_d * w, "scratch": 2 * self.max_fanin * w,
-                "observed": self.n_vars * obs, "scalars": w + DIV_STATE_BYTES[self.target.kind] + 3}
+                "observed": self.n_vars * obs, "scalars": w + self.div_state_bytes + 3}
 
     def sizes(self) -> dict:
         flash, ram = self.flash_bytes(), self.ram_bytes()

@@ -46,6 +46,10 @@ class Target:
     unit_roundoff: Fraction | None = None   # relative error of one rounded mul (None: absolute, q formats)
     unit_roundoff_add: Fraction | None = None   # likewise of one add
     literal_width: int = 10                 # C word literals per line of a generated const array
+    # error-model constants of the relative (rounded) targets, read by verify/analysis/relative_error.py
+    subnormal_abs_error: Fraction = Fraction(0)   # absolute rounding error below the normal range
+    min_normal_log2: int | None = None      # log2 of the smallest value the relative error model holds for
+    division_truncates: bool = False        # the posterior division truncates (then rounds to Q1.31)
 
     def is_zero(self, x):
         """Whether raw word(s) ``x`` are ZERO (a scalar, or elementwise on a vector)."""

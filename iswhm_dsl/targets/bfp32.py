@@ -30,6 +30,8 @@ class BfpTarget(Target):
     word_bits: int = 32
     name: str = "bfp32"
     word_bytes = 8
+    min_normal_log2 = -(1 << 30) + 33       # ea + eb of a product must stay inside int32
+    division_truncates = True
     posterior_frac_bits = 31
     unit_roundoff = Fraction(1, 1 << 31)                              # per rounding of mul
     unit_roundoff_add = Fraction(1, 1 << 31) + Fraction(1, 1 << 62)   # add: + alignment truncation

@@ -35,6 +35,8 @@ class Float32Target(Target):
     word_bits: int = 32
     name: str = "float32"
     word_bytes = 4
+    subnormal_abs_error = Fraction(1, 2 ** 150)   # half the smallest subnormal
+    min_normal_log2 = -126
     float_posterior = True
     unit_roundoff = Fraction(1, 1 << 24)
     unit_roundoff_add = Fraction(1, 1 << 24)

@@ -332,11 +332,15 @@ int main(void)
 
 
 def test_division_state_bytes_match_the_fields():
-    """tables.DIV_STATE_BYTES (the RAM figure) counts exactly the fields each target's C declares."""
-    from iswhm_dsl.tables.layout import CTYPE_BYTES, DIV_STATE_BYTES
+    """The RAM figure's division state counts the fields each target's C declares: q formats a
+    uint32_t reciprocal and a uint8_t shift, bfp32 the reciprocal alone, float32 nothing (by hand)."""
+    from iswhm_dsl.tables.layout import Tables
+    expected = {"q15": 5, "q31": 5, "bfp32": 4, "float32": 0}
     for name in TARGET_NAMES:
         target = get_target(name)
-        assert DIV_STATE_BYTES[target.kind] == sum(CTYPE_BYTES[f.split()[0]] for f in target.c.div_state)
+        tables = Tables.__new__(Tables)
+        tables.target = target
+        assert tables.div_state_bytes == expected[target.base if hasattr(target, "base") else name], name
 
 
 EXHAUSTIVE_Q15 = r"""

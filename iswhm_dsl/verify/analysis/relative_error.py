@@ -39,9 +39,6 @@ class RelCounts:
     a_d: list = field(default_factory=list)   # ... and of every node's derivative
 
 
-FLOAT32_ETA = Fraction(1, 2 ** 150)      # half the smallest subnormal: absolute rounding below the normal range
-
-
 def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
     """Rounding counts (and, for float32, absolute underflow terms) of every intermediate.
 
@@ -52,7 +49,7 @@ def relative_counts(circuit: Circuit, target: Target, served=None) -> RelCounts:
     """
     plan = FlatCircuit(circuit, target, served)
     u = target.unit_roundoff_add
-    eta = FLOAT32_ETA if target.kind == "float" else Fraction(0)
+    eta = target.subnormal_abs_error
     shrink = math.log2(1 - float(u)) * (1 + 1e-9)        # log2(1-u), rounded down
     n = plan.n
     worst = [math.inf, -1]
@@ -137,7 +134,7 @@ def underflow_extra(target: Target, counts: RelCounts, node: int, p: Fraction) -
     den = p * (1 - u) ** k_f - a_f
     if den <= 0:
         return Fraction(1)
-    return up((a_d + R * a_f) / den * (1 + u) + FLOAT32_ETA)
+    return up((a_d + R * a_f) / den * (1 + u) + target.subnormal_abs_error)
 
 
 def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fraction) -> Fraction:
@@ -146,7 +143,7 @@ def underflow_floor(target: Target, counts: RelCounts, node: int, budget: Fracti
     k_d, k_f = counts.k_d[node], counts.k_f
     R = (1 + u) ** k_d / (1 - u) ** k_f
     a_d, a_f = counts.a_d[node], counts.a_f
-    return up(((a_d + R * a_f) * (1 + u) / (budget - FLOAT32_ETA) + a_f) / (1 - u) ** k_f)
+    return up(((a_d + R * a_f) * (1 + u) / (budget - target.subnormal_abs_error) + a_f) / (1 - u) ** k_f)
 
 
 def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
@@ -154,7 +151,7 @@ def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
     u = target.unit_roundoff_add
     hi = (1 + u) ** k_d / (1 - u) ** k_f
     lo = (1 - u) ** k_d / (1 + u) ** k_f
-    if target.kind == "bfp":
+    if target.division_truncates:
         lo = lo * (1 - Fraction(1, 1 << 31))          # truncating division, then Q1.31 rounding
         rel = max(hi - 1, 1 - lo)
         return min(Fraction(1), up(rel + Fraction(1, 1 << 32)))
@@ -162,12 +159,6 @@ def relative_posterior_bound(target: Target, k_d: int, k_f: int) -> Fraction:
     return min(Fraction(1), up(max(hi - 1, 1 - lo)))
 
 
-FLOAT32_MIN_NORMAL_LOG2 = -126
-BFP_MIN_EXPONENT = -(1 << 30)        # ea + eb must stay inside int32
-
-
 def underflow_free(target: Target, counts: RelCounts) -> bool:
     """Whether every nonzero intermediate stays in the range where the relative model holds."""
-    if target.kind == "float":
-        return counts.min_log2 >= FLOAT32_MIN_NORMAL_LOG2
-    return counts.min_log2 - 33 >= BFP_MIN_EXPONENT
+    return counts.min_log2 >= target.min_normal_log2
