@@ -81,7 +81,7 @@ def bounds(report) -> str:
         floor = tf.get("floor")
         head = (f"<h3>{t(name)}</h3><p>{t(tf['kind'])} target, {tf['word_bits']}-bit word"
                 + (f", {tf['frac_bits']} fractional bits" if tf.get("frac_bits") is not None else "")
-                + (f"; bounds hold when P(e) ≥ floor = <b>{g(floor)}</b>" if floor is not None else "")
+                + (f"; bounds hold when P(e) ≥ floor = <strong>{g(floor)}</strong>" if floor is not None else "")
                 + "; z3 lemmas: " + t(", ".join(f"{x['name']} {x['status']}" for x in tf.get("lemmas", [])))
                 + "</p>")
         rows = []
