@@ -138,7 +138,7 @@ def tables_dir(directory: str) -> str:
         out.append(table(["item", "value"], [
             ["model", t(cert.get("model", {}).get("name", ""))],
             ["target", t(target)],
-            ["verified", t(cert.get("verified"))],
+            ["verified", "yes" if cert.get("verified") is True else "no"],
             ["certificate sha256", f"<code>{t(cert.get('certificate_sha256', ''))}</code>"],
             ["circuit", t(f"{cert.get('circuit', {}).get('nodes')} nodes, {edges} edges")],
             ["RAM", t(f"{sizes.get('ram_bytes')} bytes")],
