@@ -89,27 +89,44 @@ def _pyplot():
 
 
 def trace_png(run) -> bytes:
-    """Figure 7's panels: battery, obstacle distance, wheel and motor speeds, health posteriors."""
+    """Figure 7's panels: battery, sonar (its "no echo" drawn as such), touch on its own axis, wheel and
+    motor speeds with the drive commands, accelerometer, and every health posterior labelled, with the
+    fault onset and the detection time marked."""
     plt = _pyplot()
     S = run.world.samples
     t = [s.t_ms for s in S]
-    fig, ax = plt.subplots(4, 1, figsize=(9, 9), sharex=True)
+    fig, ax = plt.subplots(6, 1, figsize=(9, 12), sharex=True,
+                           gridspec_kw={"height_ratios": [1, 1.2, 0.4, 1.2, 1, 1.6]})
     ax[0].plot(t, [s.battery_v for s in S], color="tab:pink", lw=1)
     ax[0].set_ylabel("battery [V]")
     ax[1].plot(t, [s.sonar_cm if s.sonar_cm != 255 else float("nan") for s in S], color="tab:blue", lw=1,
-               label="sonar")
-    touch = [s.t_ms for s in S if s.touch]
-    if touch:
-        ax[1].plot(touch, [5] * len(touch), "|", color="tab:red", ms=10, label="touch")
-    ax[1].set_ylabel("obstacle [cm]")
+               label="sonar echo")
+    silent = [s.t_ms for s in S if s.sonar_cm == 255]
+    if silent:
+        top = max([s.sonar_cm for s in S if s.sonar_cm != 255] or [100]) * 1.05 + 5
+        ax[1].plot(silent, [top] * len(silent), "|", color="tab:gray", ms=6, label="no echo (255)")
+    ax[1].set_ylabel("sonar [cm]")
     ax[1].legend(loc="upper right", fontsize=7)
+    ax[2].step(t, [int(s.touch) for s in S], where="post", color="tab:red", lw=1)
+    ax[2].set_yticks([0, 1], ["open", "pressed"])
+    ax[2].set_ylim(-0.2, 1.2)
+    ax[2].set_ylabel("touch")
     for side, name in ((0, "L"), (1, "R")):
-        ax[2].plot(t, [s.axle_dps[side] for s in S], lw=1, color="black" if side else "gray",
+        ax[3].plot(t, [s.axle_dps[side] for s in S], lw=1, color="black" if side else "gray",
                    label=f"wheel {name}")
-        ax[2].plot(t, [s.motor_dps[side] for s in S], lw=1, ls="--", color="tab:green" if side else "olive",
+        ax[3].plot(t, [s.motor_dps[side] for s in S], lw=1, ls="--", color="tab:green" if side else "olive",
                    label=f"motor {name}")
-    ax[2].set_ylabel("speed [deg/s]")
-    ax[2].legend(loc="upper right", fontsize=7, ncol=2)
+    drive = ax[3].twinx()
+    drive.step(t, [s.duty[0] for s in S], where="post", color="tab:purple", lw=0.8, alpha=0.7, label="duty L")
+    drive.step(t, [s.duty[1] for s in S], where="post", color="tab:cyan", lw=0.8, alpha=0.7, label="duty R")
+    drive.set_ylabel("drive command (duty)", fontsize=8)
+    drive.legend(loc="lower right", fontsize=7)
+    ax[3].set_ylabel("speed [deg/s]")
+    ax[3].legend(loc="upper right", fontsize=7, ncol=2)
+    for i, axis in enumerate("xyz"):
+        ax[4].plot(t, [s.acc[i] for s in S], lw=0.8, label=f"acc {axis}")
+    ax[4].set_ylabel("accelerometer")
+    ax[4].legend(loc="upper right", fontsize=7, ncol=3)
     culprit = run.scenario.expect.culprit
     for h in health_names(run):
         pts = [(r.t_ms, r.posteriors[h]) for r in run.task.records]
@@ -117,20 +134,24 @@ def trace_png(run) -> bytes:
             continue
         xs, ys = zip(*pts)
         bold = h == culprit or (h == "Health_SW" and culprit is None)
-        ax[3].step(xs, ys, where="post", lw=2 if bold else 0.8, color="tab:red" if bold else None,
-                   alpha=1 if bold else 0.6, label=h if bold else None)
-    ax[3].axhline(0.5, color="gray", lw=0.5, ls=":")
-    ax[3].set_ylim(-0.05, 1.05)
-    ax[3].set_ylabel("P(health ok)")
-    ax[3].set_xlabel("t [ms]")
-    ax[3].legend(loc="lower left", fontsize=7)
+        ax[5].step(xs, ys, where="post", lw=2 if bold else 0.9, color="tab:red" if bold else None,
+                   alpha=1 if bold else 0.8, label=h)
+    ax[5].axhline(0.5, color="gray", lw=0.5, ls=":")
+    ax[5].set_ylim(-0.05, 1.05)
+    ax[5].set_ylabel("P(health ok)")
+    ax[5].set_xlabel("t [ms]")
+    ax[5].legend(loc="lower left", fontsize=6, ncol=3)
     onset = run.scenario.onset_ms
+    detected = getattr(run.outcome, "detected_ms", None)
     for a in ax:
         if onset is not None:
             a.axvline(onset, color="tab:orange", ls="--", lw=1)
+        if detected is not None:
+            a.axvline(detected, color="tab:red", ls="-.", lw=1)
         a.grid(alpha=0.3)
     ax[0].set_title(f"scenario {run.scenario.name} (seed {run.scenario.seed}, {run.task.target})"
-                    + (f", fault onset {onset:g} ms" if onset is not None else ""), fontsize=10)
+                    + (f", fault onset {onset:g} ms" if onset is not None else "")
+                    + (f", detected {detected:g} ms" if detected is not None else ""), fontsize=10)
     fig.tight_layout()
     return _figure_bytes(fig)
 
