@@ -8,10 +8,16 @@ Returning from the body is the same as ``yield TerminateTask()``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable, Generator, Union
+from typing import Callable, Generator, Protocol, Union
 
-if TYPE_CHECKING:
-    from iswhm_dsl.nxt_sim.osek.kernel import Kernel
+
+class KernelView(Protocol):
+    """What a task body may read of the kernel (the kernel module is above this one, so no import)."""
+
+    now: int
+
+    @property
+    def now_us(self) -> float: ...
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,7 +103,7 @@ Service = Union[Compute, GetResource, ReleaseResource, ActivateTask, TerminateTa
 class TaskContext:
     """What a running job may look at: the kernel (time, statistics), its task name and job number."""
 
-    kernel: "Kernel"
+    kernel: KernelView
     task: str
     job: int  # 0-based activation number of this task
 
