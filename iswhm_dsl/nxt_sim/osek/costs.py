@@ -21,6 +21,7 @@ from iswhm_dsl.nxt_sim.osek.rta import RtaTask
 from iswhm_dsl.nxt_sim.osek.tasks import Compute, GetResource, ReleaseResource
 
 NXT_CLOCK_HZ = 48_000_000
+TICK_US = 1000  # the system counter's tick (the kernel's and ``iswhm schedule``'s)
 MAX_VALUE = 1e12  # no time, stack or clock in a costs file is anywhere near this
 
 # Cycles per operation on the ARM7TDMI (no FPU) -- soft-float from the GCC runtime, Q15/Q31 inline.
@@ -136,49 +137,69 @@ class _Node:
         return self.keys.get(key, self.span)
 
 
+MAX_NUMBER_CHARS = 40  # a number in a costs file needs no more (int() of 4,300+ digits raises)
+
+
 def _compose(text: str, path: str) -> _Node:
-    import yaml
+    """The costs file as a tree of :class:`_Node` through the spec loader's limited composer (size,
+    depth, alias and node limits, standard tags only); nothing is constructed from the input but
+    strings, bounded numbers, booleans and nulls."""
+    from iswhm_dsl.errors import IswhmError
+    from iswhm_dsl.grammar import yaml_spec
 
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        span = Span(path, mark.line + 1, mark.column + 1) if mark else Span(path)
-        raise SpecError.at("E610", f"costs file is not valid YAML/JSON: "
-                           f"{getattr(exc, 'problem', None) or exc}", span) from None
-    if root is None:
+        root = yaml_spec.compose(text, path)
+        doc = None if root is None else yaml_spec.to_document(root, path)
+    except IswhmError as exc:
+        d = exc.diagnostics[0]
+        raise SpecError.at("E610", f"costs file is not valid YAML/JSON: {d.message}", d.span,
+                           d.hint) from None
+    if doc is None:
         raise SpecError.at("E612", "costs file is empty", Span(path, 1, 1))
-    # Explicit stack instead of recursion: (yaml node, setter for the converted value)
-    scalars = yaml.SafeLoader("")
+    return _convert(doc)
+
+
+def _convert(doc) -> _Node:
+    from iswhm_dsl.grammar.document import DMap, DSeq
+
     result: list[_Node] = []
-    todo = [(root, result.append, 0)]
+    todo = [(doc, result.append, 0)]  # explicit stack: (document node, setter, depth)
     while todo:
         node, put, depth = todo.pop()
-        span = Span(path, node.start_mark.line + 1, node.start_mark.column + 1)
+        span = Span(node.span.path, node.span.line, node.span.col)
         if depth > 32:
             raise SpecError.at("E610", "costs file is nested too deeply", span)
-        if isinstance(node, yaml.MappingNode):
+        if isinstance(node, DMap):
             d: dict[str, _Node] = {}
-            keys: dict[str, Span] = {}
+            keys = {k: Span(v.path, v.line, v.col) for k, v in node.keys.items()}
             put(_Node(d, span, keys))
-            for k, v in node.value:
-                kspan = Span(path, k.start_mark.line + 1, k.start_mark.column + 1)
-                if not isinstance(k, yaml.ScalarNode):
-                    raise SpecError.at("E610", "keys must be plain names", kspan)
-                if k.value in d:
-                    raise SpecError.at("E610", f"key {k.value!r} is given twice", kspan)
-                d[k.value] = None  # placeholder keeps order
-                keys[k.value] = kspan
-                todo.append((v, (lambda m, key: lambda n: m.__setitem__(key, n))(d, k.value), depth + 1))
-        elif isinstance(node, yaml.SequenceNode):
-            items: list = [None] * len(node.value)
+            for k, v in node.items.items():
+                d[k] = None  # placeholder keeps order
+                todo.append((v, (lambda m, key: lambda n: m.__setitem__(key, n))(d, k), depth + 1))
+        elif isinstance(node, DSeq):
+            items: list = [None] * len(node.items)
             put(_Node(items, span))
-            for i, v in enumerate(node.value):
+            for i, v in enumerate(node.items):
                 todo.append((v, (lambda seq, idx: lambda n: seq.__setitem__(idx, n))(items, i), depth + 1))
         else:
-            val = node.value if node.tag == "tag:yaml.org,2002:str" else scalars.construct_object(node)
-            put(_Node(val, span))
+            put(_Node(_scalar_value(node, span), span))
     return result[0]
+
+
+def _scalar_value(node, span: Span):
+    """A plain scalar's YAML 1.1 value (int, float, bool, None), or its text; numbers are bounded."""
+    import yaml
+
+    if node.quoted:
+        return node.text
+    tag = yaml.resolver.Resolver().resolve(yaml.ScalarNode, node.text, (True, False))
+    kind = tag.rsplit(":", 1)[-1]
+    if kind not in ("int", "float", "bool", "null"):
+        return node.text
+    if kind in ("int", "float") and len(node.text) > MAX_NUMBER_CHARS:
+        raise SpecError.at("E613", f"number of {len(node.text)} characters (at most "
+                           f"{MAX_NUMBER_CHARS}): no value in a costs file needs that many", span)
+    return yaml.SafeLoader("").construct_object(yaml.ScalarNode(tag, node.text))
 
 
 def _num(node: _Node, what: str, lo: float = 0.0, integer: bool = False) -> float:
@@ -209,8 +230,15 @@ def parse_costs(text: str, path: str, config: OilConfig) -> CostFile:
     """Read a costs file and check it against the OIL task set."""
     root = _mapping(_compose(text, path), "the costs file", ("clock_hz", "tick_isr_us", "tasks"))
     clock = int(_num(root["clock_hz"], "clock_hz", 1, True)) if "clock_hz" in root else NXT_CLOCK_HZ
+    if clock % (1_000_000 // TICK_US):
+        raise SpecError.at("E613", f"clock_hz = {clock} is not a whole number of cycles per "
+                           f"{TICK_US} us counter tick", root["clock_hz"].span,
+                           "give a multiple of 1000 Hz")
     model = CostModel(clock)
     isr = model.cycles(_num(root["tick_isr_us"], "tick_isr_us")) if "tick_isr_us" in root else 0
+    if isr >= clock * TICK_US // 1_000_000:
+        raise SpecError.at("E613", f"tick_isr_us: the counter interrupt ({isr} cycles) must take less "
+                           f"than its {TICK_US} us tick", root["tick_isr_us"].span)
     if "tasks" not in root:
         raise SpecError.at("E612", "the costs file needs 'tasks:' (one entry per OIL task)",
                            Span(path, 1, 1))
@@ -260,6 +288,9 @@ def _task_cost(name: str, node: _Node, model: CostModel, config: OilConfig) -> T
             seg = _mapping(item, f"a segment of {name}", _SEG_KEYS)
             if "resource" in seg:
                 res = seg["resource"].value
+                if not isinstance(res, str) and isinstance(res, (list, dict)):
+                    raise SpecError.at("E613", "resource must be the name of one RESOURCE",
+                                       seg["resource"].span)
                 scheduler = res == "RES_SCHEDULER" and config.uses_res_scheduler
                 if res not in config.resources and not scheduler:
                     raise SpecError.at("E614", f"resource {res!r} is not a RESOURCE of "
@@ -291,6 +322,9 @@ def _task_cost(name: str, node: _Node, model: CostModel, config: OilConfig) -> T
     wcet = sum(o.cycles for o in ops)
     deadline = model.cycles(_num(m["deadline_ms"], "deadline_ms") * 1000) if "deadline_ms" in m else None
     period = model.cycles(_num(m["period_ms"], "period_ms") * 1000) if "period_ms" in m else None
+    if period is not None and period <= 0:
+        raise SpecError.at("E613", f"period_ms of {name} must be above 0 (at least one CPU cycle)",
+                           m["period_ms"].span)
     max_stack = max([o.stack for o in ops if o.kind == "compute"], default=0)
     return TaskCost(name, ops, wcet, sections, deadline, period, node.span, max_stack)
 

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import re
 
-from iswhm_dsl.errors import Diagnostic, SpecError, warning
+from iswhm_dsl.errors import Diagnostic, Span, SpecError, warning
 from iswhm_dsl.io import read_text
 from iswhm_dsl.nxt_sim.osek.oil_config import (
     OilAlarm,
@@ -29,13 +29,22 @@ from iswhm_dsl.nxt_sim.osek.oil_config import (
 from iswhm_dsl.nxt_sim.osek.oil_syntax import OilObject, OilTree, Param, parse_tree
 
 _INT_RE = re.compile(r"0[xX][0-9a-fA-F]+|[-+]?\d+")
+MAX_INT = 2**32 - 1  # OIL's UINT32
+MAX_INT_DIGITS = 10  # hex or decimal digits read before int() (no 4,300-digit conversions)
 _SINGLE_TASK_ATTRS = ("PRIORITY", "SCHEDULE", "ACTIVATION", "AUTOSTART", "STACKSIZE")
 
 
 def _int(p: Param, path: str, lo: int | None = None, what: str = "") -> int:
     if p.value_kind != "NUMBER" or not _INT_RE.fullmatch(p.value):
         raise SpecError.at("E604", f"{p.name} must be an integer, not {p.value!r}", p.span)
+    digits = p.value.lstrip("+-").lower().removeprefix("0x").lstrip("0")
+    if len(digits) > MAX_INT_DIGITS:
+        raise SpecError.at("E606", f"{p.name} = {p.value[:12]}... ({len(digits)} digits) is out of "
+                           f"range: OIL values are UINT32 (at most {MAX_INT})", p.span)
     v = int(p.value, 16) if p.value.lower().startswith("0x") else int(p.value)
+    if v > MAX_INT:
+        raise SpecError.at("E606", f"{p.name} = {v} is out of range: OIL values are UINT32 (at most "
+                           f"{MAX_INT})", p.span)
     if lo is not None and v < lo:
         raise SpecError.at("E606", f"{p.name} = {v} is out of range: it must be at least {lo}{what}",
                            p.span)
@@ -77,6 +86,7 @@ def build_config(tree: OilTree, path: str) -> OilConfig:
     os_name, os_attrs, appmodes = "", {}, []
     tasks, resources, counters, alarms, events = {}, {}, {}, {}, {}
     raw_tasks, raw_alarms = [], []
+    linked_spans: dict[str, Span] = {}
     for obj in tree.objects:
         key = (obj.kind, obj.name)
         if key in seen and obj.kind != "OS":
@@ -104,6 +114,7 @@ def build_config(tree: OilTree, path: str) -> OilConfig:
                         raise SpecError.at("E603", f"LINKED resource {obj.name} needs LINKEDRESOURCE",
                                            p.span)
                     linked = lk.value
+                    linked_spans[obj.name] = lk.span
                 if prop != "STANDARD":
                     warnings.append(warning("W608", f"{prop} resource {obj.name} is simulated as a "
                                             "STANDARD resource", p.span))
@@ -128,6 +139,7 @@ def build_config(tree: OilTree, path: str) -> OilConfig:
             warnings.append(warning("W608", f"ISR {obj.name} is not simulated (only the 1 ms system "
                                     "counter interrupt is)", obj.span))
         # other objects (MESSAGE, COM, NM, IPDU, ...) are accepted and ignored
+    _check_links(resources, linked_spans)
     for obj in raw_tasks:
         tasks[obj.name] = _build_task(obj, path, resources, events, appmodes, warnings)
     for obj in raw_alarms:
@@ -140,6 +152,23 @@ def build_config(tree: OilTree, path: str) -> OilConfig:
                                     f"{r.name}; in any task), so its ceiling is undefined", r.span))
     return OilConfig(path, tree.cpu_name, os_name, os_attrs, tuple(appmodes), tasks, resources,
                      counters, alarms, events, warnings)
+
+
+def _check_links(resources: dict, spans: dict) -> None:
+    """LINKEDRESOURCE names a defined RESOURCE (E605), and links end at a real one (no cycle, E606)."""
+    for name, span in spans.items():
+        target = resources[name].linked_to
+        if target not in resources:
+            raise SpecError.at("E605", f"RESOURCE {name} links to RESOURCE {target}, which is not "
+                               "defined", span, f"resources: {', '.join(resources)}")
+    for name, span in spans.items():
+        seen, cur = [name], resources[name].linked_to
+        while resources[cur].property == "LINKED":
+            if cur in seen:
+                raise SpecError.at("E606", f"LINKEDRESOURCE of {name} leads back to itself "
+                                   f"({' -> '.join(seen + [cur])})", span)
+            seen.append(cur)
+            cur = resources[cur].linked_to
 
 
 def _appmodes(p: Param, known: list[str]) -> tuple[str, ...]:

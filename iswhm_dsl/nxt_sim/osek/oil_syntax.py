@@ -233,6 +233,9 @@ def parse_tree(text: str, path: str) -> OilTree:
     return tree
 
 
+MAX_NESTING = 16
+
+
 def _parse_cpu(cur: _Cursor) -> OilTree:
     cpu_tok = cur.next()
     name = cur.expect_ident("the CPU name")
@@ -275,6 +278,9 @@ def _parse_cpu(cur: _Cursor) -> OilTree:
             raise cur.fail(val, f"a value for {pname.text}")
         param = Param(pname.text, val.text, val.kind, cur.span(pname))
         items.append(param)
+        if cur.at("{") and len(stack) > MAX_NESTING:
+            raise SpecError.at("E600", f"attributes nested deeper than {MAX_NESTING} levels",
+                               cur.span(stack[1][2]), "OIL attributes nest a level or two")
         if cur.at("{"):
             brace = cur.next()
             stack.append(("params", param.children, brace))

@@ -110,6 +110,62 @@ def _plain(node: DNode):
     return out
 
 
+MAX_X_M = 1000.0  # rocks and sand lie within a kilometre of the start
+
+
+def _seq(node: DNode, what: str) -> DSeq:
+    if not isinstance(node, DSeq):
+        raise _err("E653", f"{what} must be a list, found {describe(node)}", node.span)
+    return node
+
+
+def _side(node: DMap, allowed: tuple[str, ...]) -> str:
+    if "side" not in node:
+        return "R"
+    side = _text(node.items["side"], "side")
+    if side not in allowed:
+        raise _err("E653", f"side {side!r} must be one of {', '.join(allowed)}", node.items["side"].span)
+    return side
+
+
+def _rock(node: DMap, rock_type):
+    if "x" not in node:
+        raise _err("E652", "a rock needs 'x:' (where it lies, in m)", node.span)
+    return rock_type(_num(node.items["x"], "rock x", -MAX_X_M, MAX_X_M), _side(node, ("L", "R")),
+                     _num(node.items["height"], "rock height", 0, 100) if "height" in node else 1.0)
+
+
+def _sand(node: DMap, sand_type):
+    for req in ("x0", "x1"):
+        if req not in node:
+            raise _err("E652", f"a sand patch needs '{req}:' (in m)", node.span)
+    x0 = _num(node.items["x0"], "sand x0", -MAX_X_M, MAX_X_M)
+    x1 = _num(node.items["x1"], "sand x1", -MAX_X_M, MAX_X_M)
+    if not x0 < x1:
+        raise _err("E653", f"a sand patch needs x0 < x1, found {x0:g} and {x1:g}", node.items["x1"].span)
+    extra = {k: _num(node.items[k], f"sand {k}", 0, 10) for k in ("mu", "rolling") if k in node}
+    return sand_type(x0, x1, _side(node, ("L", "R", "both")), **extra)
+
+
+FAULT_NUMBERS = {"onset_ms": (0, MAX_DURATION_MS, False), "duration_ms": (1e-9, MAX_DURATION_MS, False),
+                 "severity": (0, 1, False), "axis": (0, 2, True)}
+
+
+def _fault_values(node: DMap, run_ms: float) -> dict:
+    """A fault's fields, numbers checked where they stand (E653); the rest is Fault's (E621)."""
+    values = _plain(node)
+    for key, (lo, hi, integer) in FAULT_NUMBERS.items():
+        if key in node.items and not (key == "duration_ms" and node.items[key].is_null):
+            values[key] = _num(node.items[key], f"fault {key}", lo, hi, integer)
+    if "duration_ms" in node.items and node.items["duration_ms"].is_null:
+        values["duration_ms"] = None
+    onset = values.get("onset_ms")
+    if isinstance(onset, (int, float)) and onset >= run_ms:
+        raise _err("E653", f"fault onset_ms {onset:g} is not before the end of the run (duration_ms "
+                   f"{run_ms:g}): the fault would never act", node.items["onset_ms"].span)
+    return values
+
+
 @dataclass(frozen=True)
 class Expect:
     culprit: str | None
@@ -186,11 +242,8 @@ def parse_scenario(text: str, path: str) -> Scenario:
         if not isinstance(seq, DSeq):
             raise _err("E653", f"world.{key} must be a list, found {describe(seq)}", seq.span)
         for item in seq:
-            values = _plain(_keys(item, allowed, f"a {key[:-1] if key == 'rocks' else 'sand patch'}"))
-            try:
-                out.append(Rock(**values) if key == "rocks" else SandPatch(**values))
-            except TypeError as exc:
-                raise _err("E652", f"bad {key} entry: {exc}", item.span) from None
+            item = _keys(item, allowed, f"a {key[:-1] if key == 'rocks' else 'sand patch'}")
+            out.append(_rock(item, Rock) if key == "rocks" else _sand(item, SandPatch))
     commands = Commands()
     if "commands" in world:
         c = _keys(world.items["commands"], COMMAND_KEYS, "world.commands")
@@ -212,7 +265,7 @@ def parse_scenario(text: str, path: str) -> Scenario:
         for item in (seq if isinstance(seq, DSeq) else []):
             if not isinstance(item, DMap):
                 raise _err("E653", f"a fault must be a mapping, found {describe(item)}", item.span)
-            faults.append(Fault.from_mapping(_plain(item), item.span))
+            faults.append(Fault.from_mapping(_fault_values(item, duration), item.span))
     ex = _keys(doc.items["expect"], EXPECT_KEYS, "expect")
     if "culprit" not in ex:
         raise _err("E652", "expect needs 'culprit:' (a HEALTH node, or none)", ex.span)
@@ -220,8 +273,8 @@ def parse_scenario(text: str, path: str) -> Scenario:
     expect = Expect(None if culprit.lower() == "none" else culprit,
                     _num(ex.items["within_periods"], "within_periods", 0, 1000) if "within_periods" in ex else 2.0,
                     _num(ex.items["onset_ms"], "onset_ms", 0, MAX_DURATION_MS) if "onset_ms" in ex else None,
-                    tuple(_text(n, "idle_neutral entry") for n in ex.items["idle_neutral"])
-                    if isinstance(ex.get("idle_neutral"), DSeq) else (), ex.span)
+                    tuple(_text(n, "idle_neutral entry") for n in _seq(ex.items["idle_neutral"], "idle_neutral"))
+                    if "idle_neutral" in ex else (), ex.span)
     if expect.culprit is not None and not faults and expect.onset_ms is None:
         raise _err("E654", f"expect names culprit {culprit!r} but the scenario injects no fault and gives no "
                    "onset_ms", ex.key_span("culprit"))
