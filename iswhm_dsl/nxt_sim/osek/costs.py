@@ -18,7 +18,14 @@ from iswhm_dsl.errors import Span, SpecError
 from iswhm_dsl.io import read_text
 from iswhm_dsl.nxt_sim.osek.oil_config import OilConfig
 from iswhm_dsl.nxt_sim.osek.rta import RtaTask
-from iswhm_dsl.nxt_sim.osek.tasks import Compute, GetResource, ReleaseResource
+from iswhm_dsl.nxt_sim.osek.tasks import (
+    ClearEvent,
+    Compute,
+    GetResource,
+    ReleaseResource,
+    SetEvent,
+    WaitEvent,
+)
 
 NXT_CLOCK_HZ = 48_000_000
 TICK_US = 1000  # the system counter's tick (the kernel's and ``iswhm schedule``'s)
@@ -78,10 +85,11 @@ class CostModel:
 
 @dataclass(frozen=True)
 class Op:
-    kind: str  # compute | get | release
+    kind: str  # compute | get | release | wait | set | clear
     cycles: int = 0
     stack: int = 0
-    resource: str = ""
+    resource: str = ""  # the resource, or the event of wait / set / clear
+    task: str = ""  # set: the task whose event is set
 
 
 @dataclass
@@ -94,17 +102,34 @@ class TaskCost:
     period: int | None  # cycles
     span: Span
     max_stack: int = 0
+    loop: list[Op] | None = None  # an extended task's endless loop, run after ``ops``
 
     def body(self):
-        """A generator-function body that replays the ops (used by ``iswhm schedule``)."""
-        ops = [(Compute(o.cycles, o.stack) if o.kind == "compute" else
-                GetResource(o.resource) if o.kind == "get" else ReleaseResource(o.resource))
-               for o in self.ops]
+        """A generator-function body that replays the ops, then the loop forever (``iswhm schedule``)."""
+        ops = [c for o in self.ops for c in _calls(o)]
+        loop = [c for o in self.loop for c in _calls(o)] if self.loop is not None else None
 
         def run(ctx):
             for call in ops:
                 yield call
+            while loop is not None:  # bounded by the simulated time: every pass waits and computes
+                for call in loop:
+                    yield call
         return run
+
+
+def _calls(o: Op) -> list:
+    if o.kind == "compute":
+        return [Compute(o.cycles, o.stack)]
+    if o.kind == "get":
+        return [GetResource(o.resource)]
+    if o.kind == "release":
+        return [ReleaseResource(o.resource)]
+    if o.kind == "wait":  # the dispatcher idiom: WaitEvent(E); ClearEvent(E)
+        return [WaitEvent(o.resource), ClearEvent(o.resource)]
+    if o.kind == "set":
+        return [SetEvent(o.task, o.resource)]
+    return [ClearEvent(o.resource)]
 
 
 @dataclass
@@ -118,7 +143,8 @@ class CostFile:
         out = []
         for name, t in config.tasks.items():
             c = self.tasks[name]
-            period = c.period if c.period is not None else config.period_ticks(name) * tick_cycles
+            ticks = config.event_period_ticks(name) if c.loop is not None else config.period_ticks(name)
+            period = c.period if c.period is not None else ticks * tick_cycles
             deadline = c.deadline if c.deadline is not None else period
             out.append(RtaTask(name, t.priority, c.wcet, period, deadline, t.preemptive,
                                tuple(c.sections)))
@@ -222,8 +248,9 @@ def _mapping(node: _Node, what: str, allowed: tuple[str, ...]) -> dict[str, _Nod
     return node.value
 
 
-_TASK_KEYS = ("body", "wcet_us", "deadline_ms", "period_ms", "stack")
-_SEG_KEYS = ("compute_us", "compute_cycles", "stack", "resource", "body")
+_TASK_KEYS = ("body", "loop", "wcet_us", "deadline_ms", "period_ms", "stack")
+_SEG_KEYS = ("compute_us", "compute_cycles", "stack", "resource", "body", "wait_event", "set_event",
+             "clear_event")
 
 
 def parse_costs(text: str, path: str, config: OilConfig) -> CostFile:
@@ -256,7 +283,12 @@ def parse_costs(text: str, path: str, config: OilConfig) -> CostFile:
     if missing:
         raise SpecError.at("E612", f"no costs for task(s) {', '.join(missing)}", tasks_node.span)
     for name, t in out.tasks.items():
-        if t.period is None and config.period_ticks(name) is None:
+        if t.loop is not None:
+            if t.period is None and config.event_period_ticks(name) is None:
+                raise SpecError.at("E612", f"task {name} waits in a loop but no cyclic SETEVENT alarm "
+                                   "wakes it: give its period_ms (minimum time between its events)",
+                                   t.span)
+        elif t.period is None and config.period_ticks(name) is None:
             raise SpecError.at("E612", f"task {name} is activated by no cyclic alarm: give its "
                                "period_ms (minimum inter-arrival time)", t.span)
     return out
@@ -264,69 +296,120 @@ def parse_costs(text: str, path: str, config: OilConfig) -> CostFile:
 
 def _task_cost(name: str, node: _Node, model: CostModel, config: OilConfig) -> TaskCost:
     m = _mapping(node, f"the costs of {name}", _TASK_KEYS)
-    if ("body" in m) == ("wcet_us" in m):
-        raise SpecError.at("E612", f"task {name} needs exactly one of 'body' or 'wcet_us'", node.span)
+    if ("body" in m or "loop" in m) == ("wcet_us" in m):
+        raise SpecError.at("E612", f"task {name} needs 'wcet_us', or 'body' and/or 'loop'", node.span)
     stack = int(_num(m["stack"], "stack", 0, True)) if "stack" in m else 0
-    declared = config.tasks[name].resources
     ops: list[Op] = []
     sections: list[tuple[str, int]] = []
+    loop: list[Op] | None = None
     if "wcet_us" in m:
         ops.append(Op("compute", model.cycles(_num(m["wcet_us"], "wcet_us")), stack))
-    else:
-        # Flatten nested segments with an explicit stack; open sections accumulate their length.
-        if not isinstance(m["body"].value, list):
-            raise SpecError.at("E613", f"the body of {name} must be a list of segments", m["body"].span)
-        work: list = [("seg", s) for s in reversed(m["body"].value)]
-        open_sections: list[list] = []  # [resource, length]
-        while work:
-            tag, item = work.pop()
-            if tag == "end":
-                res, length = open_sections.pop()
-                sections.append((res, length))
-                ops.append(Op("release", resource=res))
-                continue
-            seg = _mapping(item, f"a segment of {name}", _SEG_KEYS)
-            if "resource" in seg:
-                res = seg["resource"].value
-                if not isinstance(res, str) and isinstance(res, (list, dict)):
-                    raise SpecError.at("E613", "resource must be the name of one RESOURCE",
-                                       seg["resource"].span)
-                scheduler = res == "RES_SCHEDULER" and config.uses_res_scheduler
-                if res not in config.resources and not scheduler:
-                    raise SpecError.at("E614", f"resource {res!r} is not a RESOURCE of "
-                                       f"{config.path}", seg["resource"].span)
-                if res not in declared and not scheduler:
-                    raise SpecError.at("E614", f"task {name} does not declare RESOURCE = {res}; in "
-                                       "the OIL file, so OSEK would refuse it", seg["resource"].span)
-                if any(o[0] == res for o in open_sections):
-                    raise SpecError.at("E613", f"resource {res} is already held here",
-                                       seg["resource"].span)
-                body = seg.get("body")
-                if body is None or not isinstance(body.value, list):
-                    raise SpecError.at("E612", f"resource block {res} needs a 'body' list",
-                                       seg["resource"].span)
-                ops.append(Op("get", resource=res))
-                open_sections.append([res, 0])
-                work.append(("end", None))
-                work.extend(("seg", s) for s in reversed(body.value))
-                continue
-            if ("compute_us" in seg) == ("compute_cycles" in seg):
-                raise SpecError.at("E612", "a segment needs one of compute_us, compute_cycles or "
-                                   "resource", item.span)
-            cyc = (model.cycles(_num(seg["compute_us"], "compute_us")) if "compute_us" in seg
-                   else int(_num(seg["compute_cycles"], "compute_cycles", 0, True)))
-            st = int(_num(seg["stack"], "stack", 0, True)) if "stack" in seg else stack
-            ops.append(Op("compute", cyc, st))
-            for sec in open_sections:
-                sec[1] += cyc
-    wcet = sum(o.cycles for o in ops)
+    if "body" in m:
+        ops, sections = _segments(name, m["body"], model, config, stack)
+    if "loop" in m:
+        task = config.tasks[name]
+        if not task.events:
+            raise SpecError.at("E613", f"task {name} has a 'loop' but no EVENT in the OIL file: only an "
+                               "extended task waits between jobs", m["loop"].span)
+        loop, sections = _segments(name, m["loop"], model, config, stack)
+        if not any(o.kind == "wait" for o in loop):
+            raise SpecError.at("E612", f"the loop of {name} never waits (give a wait_event: segment)",
+                               m["loop"].span)
+        if not sum(o.cycles for o in loop):
+            raise SpecError.at("E613", f"the loop of {name} takes no time", m["loop"].span)
+    wcet = sum(o.cycles for o in (loop if loop is not None else ops))
     deadline = model.cycles(_num(m["deadline_ms"], "deadline_ms") * 1000) if "deadline_ms" in m else None
     period = model.cycles(_num(m["period_ms"], "period_ms") * 1000) if "period_ms" in m else None
     if period is not None and period <= 0:
         raise SpecError.at("E613", f"period_ms of {name} must be above 0 (at least one CPU cycle)",
                            m["period_ms"].span)
-    max_stack = max([o.stack for o in ops if o.kind == "compute"], default=0)
-    return TaskCost(name, ops, wcet, sections, deadline, period, node.span, max_stack)
+    max_stack = max([o.stack for o in ops + (loop or []) if o.kind == "compute"], default=0)
+    return TaskCost(name, ops, wcet, sections, deadline, period, node.span, max_stack, loop)
+
+
+def _segments(name: str, body: _Node, model: CostModel, config: OilConfig, stack: int):
+    """A segment list flattened into ops (explicit stack); open sections accumulate their length."""
+    declared = config.tasks[name].resources
+    ops: list[Op] = []
+    sections: list[tuple[str, int]] = []
+    if not isinstance(body.value, list):
+        raise SpecError.at("E613", f"the body of {name} must be a list of segments", body.span)
+    work: list = [("seg", s) for s in reversed(body.value)]
+    open_sections: list[list] = []  # [resource, length]
+    while work:
+        tag, item = work.pop()
+        if tag == "end":
+            res, length = open_sections.pop()
+            sections.append((res, length))
+            ops.append(Op("release", resource=res))
+            continue
+        seg = _mapping(item, f"a segment of {name}", _SEG_KEYS)
+        events = [k for k in ("wait_event", "set_event", "clear_event") if k in seg]
+        if events:
+            if len(seg) != 1:
+                raise SpecError.at("E613", f"{events[0]} stands alone in its segment", item.span)
+            ops.append(_event_op(name, events[0], seg[events[0]], config, bool(open_sections)))
+            continue
+        if "resource" in seg:
+            res = seg["resource"].value
+            if not isinstance(res, str) and isinstance(res, (list, dict)):
+                raise SpecError.at("E613", "resource must be the name of one RESOURCE",
+                                   seg["resource"].span)
+            scheduler = res == "RES_SCHEDULER" and config.uses_res_scheduler
+            if res not in config.resources and not scheduler:
+                raise SpecError.at("E614", f"resource {res!r} is not a RESOURCE of "
+                                   f"{config.path}", seg["resource"].span)
+            if res not in declared and not scheduler:
+                raise SpecError.at("E614", f"task {name} does not declare RESOURCE = {res}; in "
+                                   "the OIL file, so OSEK would refuse it", seg["resource"].span)
+            if any(o[0] == res for o in open_sections):
+                raise SpecError.at("E613", f"resource {res} is already held here",
+                                   seg["resource"].span)
+            inner = seg.get("body")
+            if inner is None or not isinstance(inner.value, list):
+                raise SpecError.at("E612", f"resource block {res} needs a 'body' list",
+                                   seg["resource"].span)
+            ops.append(Op("get", resource=res))
+            open_sections.append([res, 0])
+            work.append(("end", None))
+            work.extend(("seg", s) for s in reversed(inner.value))
+            continue
+        if ("compute_us" in seg) == ("compute_cycles" in seg):
+            raise SpecError.at("E612", "a segment needs one of compute_us, compute_cycles, resource, "
+                               "wait_event, set_event or clear_event", item.span)
+        cyc = (model.cycles(_num(seg["compute_us"], "compute_us")) if "compute_us" in seg
+               else int(_num(seg["compute_cycles"], "compute_cycles", 0, True)))
+        st = int(_num(seg["stack"], "stack", 0, True)) if "stack" in seg else stack
+        ops.append(Op("compute", cyc, st))
+        for sec in open_sections:
+            sec[1] += cyc
+    return ops, sections
+
+
+def _event_op(name: str, key: str, node: _Node, config: OilConfig, in_section: bool) -> Op:
+    """``wait_event: E`` / ``clear_event: E`` (the task's own EVENT), ``set_event: {task: T, event: E}``."""
+    if key == "set_event":
+        m = _mapping(node, "set_event", ("task", "event"))
+        for req in ("task", "event"):
+            if req not in m:
+                raise SpecError.at("E612", f"set_event needs '{req}:'", node.span)
+        target, event = m["task"].value, m["event"].value
+        if target not in config.tasks:
+            raise SpecError.at("E614", f"set_event names task {target!r}, not a TASK of {config.path}",
+                               m["task"].span)
+        owner, span = target, m["event"].span
+    else:
+        owner, event, span = name, node.value, node.span
+    if not isinstance(event, str) or event not in config.events:
+        raise SpecError.at("E614", f"{key}: {event!r} is not an EVENT of {config.path}", span,
+                           f"events: {', '.join(config.events) or 'none'}")
+    if event not in config.tasks[owner].events:
+        raise SpecError.at("E614", f"TASK {owner} does not declare EVENT = {event}; in the OIL file",
+                           span)
+    if key == "wait_event" and in_section:
+        raise SpecError.at("E613", "wait_event inside a resource block: OSEK refuses WaitEvent while "
+                           "a resource is held (E_OS_RESOURCE)", span)
+    return Op(key.split("_")[0], resource=event, task=owner)
 
 
 def load_costs(path, config: OilConfig) -> CostFile:

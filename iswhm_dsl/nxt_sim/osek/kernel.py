@@ -277,7 +277,7 @@ class Kernel(KernelServices):
                 if al.armed and al.expiry == self.ticks:
                     self._event("alarm", al.task, al.name)
                     if al.event_mask:
-                        self._set_event(None, al.task, al.event_mask)
+                        self._set_event(None, al.task, al.event_mask, tick_time)
                     else:
                         self._activate(al.task, tick_time, "")
                     if al.cycle:

@@ -32,6 +32,11 @@ class TaskStats:
     stack_overflows: int = 0
     errors: int = 0
     jobs: list[tuple[int, int, int, int]] = field(default_factory=list)  # release start finish blocked
+    # Event jobs of an extended task: from the SetEvent that releases a WaitEvent to the next WaitEvent.
+    event_jobs: int = 0
+    event_resp_max: int = 0
+    event_resp_sum: int = 0
+    event_misses: int = 0
 
     @property
     def resp_mean(self) -> float:
@@ -52,6 +57,8 @@ class TaskState:
     set_events: int = 0
     wait_mask: int = 0
     waiting: "Job | None" = None
+    event_release: int = -1  # release of the event job under way (-1: none)
+    pending_release: int = -1  # when an awaited-later event was set while the task was busy
     njobs: int = 0
     stats: TaskStats = field(default_factory=TaskStats)
 

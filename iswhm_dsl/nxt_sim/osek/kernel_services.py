@@ -45,6 +45,7 @@ class KernelServices:
                                "activations pending; this activation is lost")
         if task.pending == 0:
             task.set_events = 0  # events are cleared when a task leaves the suspended state
+            task.event_release = task.pending_release = -1
         task.pending += 1
         new = Job(task, release, task.njobs, task.prio)
         task.njobs += 1
@@ -111,6 +112,8 @@ class KernelServices:
                                                    f"{job.task.name} is a basic task (no EVENT)")
                 else:
                     job.task.set_events &= ~self._mask(job, call.mask)
+                    if not job.task.set_events:
+                        job.task.pending_release = -1
                     job.resume_value = E_OK
             elif kind is GetEvent:
                 job.resume_value = self._get_event(job, call.task)
@@ -153,7 +156,11 @@ class KernelServices:
         if job.resources:
             return self._error(job, "WaitEvent", StatusType.E_OS_RESOURCE,
                                f"still holding {', '.join(job.resources)}")
+        if task.event_release >= 0:  # the event job under way ends where the task waits again
+            self._end_event_job(task)
         if task.set_events & mask:
+            if task.pending_release >= 0:
+                task.event_release, task.pending_release = task.pending_release, -1
             return E_OK
         task.wait_mask = mask
         task.waiting = job
@@ -161,7 +168,18 @@ class KernelServices:
         self.running = None
         return E_OK
 
-    def _set_event(self, job: Job | None, name: str, mask: int) -> StatusType:
+    def _end_event_job(self, task) -> None:
+        stats = task.stats
+        resp = self.now - task.event_release
+        stats.event_jobs += 1
+        stats.event_resp_sum += resp
+        stats.event_resp_max = max(stats.event_resp_max, resp)
+        if task.deadline is not None and resp > task.deadline:
+            stats.event_misses += 1
+            self._event("deadline", task.name, f"event job {resp - task.deadline}")
+        task.event_release = -1
+
+    def _set_event(self, job: Job | None, name: str, mask: int, release: int | None = None) -> StatusType:
         target = self.tasks.get(name)
         if target is None:
             return self._error(job, "SetEvent", StatusType.E_OS_ID, f"no task {name}")
@@ -170,10 +188,15 @@ class KernelServices:
                                f"{name} is a basic task (no EVENT)")
         if target.pending == 0:
             return self._error(job, "SetEvent", StatusType.E_OS_STATE, f"{name} is suspended")
+        fresh = mask & ~target.set_events
         target.set_events |= mask
         waiter = target.waiting
+        at = self.now if release is None else release
+        if fresh and waiter is None and target.pending_release < 0:
+            target.pending_release = at
         if waiter is not None and target.set_events & target.wait_mask:
             target.waiting = None
+            target.event_release = at
             self._event("ready", name, str(mask))
             self._enqueue(waiter)  # a task released from waiting is the newest of its priority
             if job is not None:

@@ -115,6 +115,13 @@ class OilConfig:
             taken |= bit
         return out
 
+    def event_period_ticks(self, task: str) -> int | None:
+        """Cycle time (counter ticks) of the first cyclic autostart SETEVENT alarm aimed at ``task``."""
+        for a in self.alarms.values():
+            if a.action == "SETEVENT" and a.task == task and a.autostart and a.cycletime > 0:
+                return a.cycletime
+        return None
+
     def period_ticks(self, task: str) -> int | None:
         """Cycle time (counter ticks) of the first cyclic autostart alarm that activates ``task``."""
         for a in self.alarms.values():

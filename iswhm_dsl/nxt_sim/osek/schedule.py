@@ -75,13 +75,23 @@ def simulate(config: OilConfig, costs: CostFile, duration_ms: float) -> tuple[Sc
     for t in rta_tasks:
         s = kernel.stats(t.name)
         b = bounds[t.name]
-        misses = s.deadline_misses + sum(1 for name, _ in late if name == t.name)
+        if costs.tasks[t.name].loop is not None:
+            # an extended task's jobs are its event jobs: from the SetEvent that wakes it to its next
+            # WaitEvent; its one activation never ends, so it is no late job
+            state = kernel.tasks[t.name]
+            late_now = state.event_release >= 0 and kernel.now - state.event_release > t.deadline
+            resp_max, jobs = s.event_resp_max, s.event_jobs
+            resp_mean = s.event_resp_sum / jobs if jobs else 0.0
+            releases, misses = jobs + (state.event_release >= 0), s.event_misses + late_now
+        else:
+            resp_max, resp_mean, releases, jobs = s.resp_max, s.resp_mean, s.activations, s.completions
+            misses = s.deadline_misses + sum(1 for name, _ in late if name == t.name)
         rows.append(TaskRow(
             t.name, t.priority, "FULL" if t.preemptive else "NON", t.period * us, t.deadline * us,
-            t.wcet * us, None if b.bound is None else b.bound * us, b.blocking * us, s.resp_max * us,
-            s.resp_mean * us, s.activations, s.completions, misses, s.overruns, s.preemptions,
+            t.wcet * us, None if b.bound is None else b.bound * us, b.blocking * us, resp_max * us,
+            resp_mean * us, releases, jobs, misses, s.overruns, s.preemptions,
             s.busy / kernel.now if kernel.now else 0.0, s.stack_hwm, config.tasks[t.name].stacksize,
-            b.bound is not None and s.resp_max > b.bound))
+            b.bound is not None and resp_max > b.bound))
     errors = [e.format(hz) for e in kernel.errors]
     report = ScheduleReport(config.path, costs.path, duration_ms, hz, costs.tick_isr_cycles * us,
                             kernel.now * us, kernel.cpu_utilisation(), errors, rows,
