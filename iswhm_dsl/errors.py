@@ -199,6 +199,8 @@ CODES: dict[str, str] = {
     "E523": "telemetry CRC mismatch",
     "E524": "bad fault index in a telemetry packet",
     "E525": "the model has no fault states",
+    "E530": "signing or trust key unreadable or not an Ed25519 PEM key",
+    "E531": "--sign-key/--trust-key without the cryptography package (pip install 'iswhm[sign]')",
     "E600": "OIL syntax error",
     "E601": "unterminated comment or string in OIL",
     "E602": "duplicate OIL object or attribute",

@@ -4,8 +4,12 @@ It records the sha256 of the normalised spec (the YAML writer's text of the flat
 and comments do not matter but every CPT value does), of the circuit JSON and of every generated
 file; the tool version; each verification check with its result; the equivalence method and its
 error probability; the certified error bound of every health posterior with its P(e) floor; RAM and
-flash. ``certificate_sha256`` is the sha256 of the canonical JSON (sorted keys, no whitespace) of
-everything else, so any hand edit is detected (:func:`unseal`). No timestamps: same input, same bytes.
+flash; and the options it was built with (``options``: target, target error, floor, telemetry bits, bounds
+search, seed, derivatives), which ``iswhm verify --tables`` rebuilds with. ``certificate_sha256`` is the
+sha256 of the canonical JSON (sorted keys, no whitespace) of everything else: an *integrity hash* that
+catches accidental edits and corruption (:func:`parse`). It is not a seal: anyone can recompute it, so
+``verify --tables`` recomputes every claim from the spec, and authenticity comes from a detached
+signature (release/signing.py). No timestamps: same input, same bytes.
 """
 from __future__ import annotations
 
@@ -15,7 +19,8 @@ import json
 from iswhm_dsl import __version__
 
 FORMAT = "iswhm-cert/1"
-SEAL = "certificate_sha256"
+HASH_KEY = "certificate_sha256"
+MAX_BYTES = 4 * 1024 * 1024     # a certificate is a few KiB; refuse anything near this
 
 
 def sha256(data: str | bytes) -> str:
@@ -33,27 +38,34 @@ def canonical(obj) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=True, allow_nan=False)
 
 
-def seal(body: dict) -> str:
-    """The certificate file text: ``body`` plus its seal, pretty-printed with sorted keys."""
+def with_hash(body: dict) -> str:
+    """The certificate file text: ``body`` plus its integrity hash, pretty-printed with sorted keys."""
     doc = dict(body)
-    doc.pop(SEAL, None)
-    doc[SEAL] = sha256(canonical(doc))
+    doc.pop(HASH_KEY, None)
+    doc[HASH_KEY] = sha256(canonical(doc))
     return json.dumps(doc, sort_keys=True, indent=1, ensure_ascii=True, allow_nan=False) + "\n"
 
 
-def unseal(text: str) -> tuple[dict | None, str | None]:
-    """(certificate, None) when the seal matches, else (document or None, what is wrong)."""
+def parse(text: str) -> tuple[dict | None, str | None]:
+    """(certificate, None) when it is an iswhm-cert/1 document whose integrity hash matches, else
+    (document or None, what is wrong). Never raises on bad text (deep nesting, NaN, huge numbers)."""
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
         return None, f"not valid JSON (line {exc.lineno}, column {exc.colno}: {exc.msg})"
+    except (ValueError, RecursionError) as exc:
+        return None, f"not a usable JSON document ({type(exc).__name__}: nested too deep or a number too long)"
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         return None, f"not an {FORMAT} document"
-    claimed = doc.get(SEAL)
-    rest = {k: v for k, v in doc.items() if k != SEAL}
-    actual = sha256(canonical(rest))
+    claimed = doc.get(HASH_KEY)
+    rest = {k: v for k, v in doc.items() if k != HASH_KEY}
+    try:
+        actual = sha256(canonical(rest))
+    except (ValueError, RecursionError):
+        return None, "not a usable JSON document (NaN, infinity or nesting too deep)"
     if claimed != actual:
-        return doc, f"{SEAL} is {claimed}, the content hashes to {actual}: the certificate was edited"
+        return doc, (f"{HASH_KEY} is {claimed}, the content hashes to {actual}: the certificate was edited or "
+                     "corrupted")
     return doc, None
 
 
@@ -78,8 +90,8 @@ def equivalence_summary(report) -> dict:
 
 
 def build(model, tables, circuit_json: str, files: dict[str, str], report, bounds, telemetry: dict,
-          eps, sizes: dict) -> str:
-    """The sealed certificate text."""
+          eps, sizes: dict, options: dict | None = None) -> str:
+    """The certificate text (with its integrity hash); ``options`` are the build options to record."""
     t = tables.target
     body = {
         "format": FORMAT,
@@ -101,7 +113,9 @@ def build(model, tables, circuit_json: str, files: dict[str, str], report, bound
         "sizes": sizes,
         "telemetry": telemetry,
     }
-    return seal(body)
+    if options is not None:
+        body["options"] = options
+    return with_hash(body)
 
 
-__all__ = ["FORMAT", "SEAL", "build", "canonical", "normalised_spec", "seal", "sha256", "unseal"]
+__all__ = ["FORMAT", "HASH_KEY", "MAX_BYTES", "build", "canonical", "normalised_spec", "parse", "sha256", "with_hash"]

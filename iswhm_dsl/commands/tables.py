@@ -48,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--derivatives", choices=("health", "all"), default="health",
                    help="whose derivatives the downward pass computes: the health variables' (posteriors; "
                    "default) or every variable's (also retracted marginals of observed sensors)")
+    p.add_argument("--sign-key", metavar="KEY", help="also write <model>.cert.json.sig, a detached Ed25519 signature "
+                   "of the certificate with this private key (PEM; pip install 'iswhm[sign]')")
     p.add_argument("--report", action="store_true",
                    help="also print sizes, the ARM7TDMI build (arm-none-eabi-gcc) and the cycle estimate (qemu-arm)")
     p.set_defaults(func=run)
@@ -75,6 +77,11 @@ def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write_dir
     from iswhm_dsl.loader import load
 
+    key = None
+    if args.sign_key:                 # an unusable key is refused before any work (exit 2)
+        from iswhm_dsl.release.signing import load_private_key
+
+        key = load_private_key(args.sign_key)
     model = load(args.spec)
     target = resolve_target(args.target, args.bits)
     widest = target.parameterised and "@" not in args.target and args.bits is None
@@ -98,8 +105,14 @@ def run(args: argparse.Namespace) -> int:
         print(f"iswhm tables: the certified bound {float(worst.bound):.3g} on {name} exceeds --target-error "
               f"{float(art.eps):.3g}; nothing written (raise --target-error, or use q31@F / bfp32)", file=sys.stderr)
         return 1
-    atomic_write_dir(args.output, art.files)
-    print(f"  wrote {len(art.files)} files to {args.output}: {', '.join(sorted(art.files))}")
+    files = dict(art.files)
+    if key is not None:
+        from iswhm_dsl.release.signing import SUFFIX, sign
+
+        cert = f"{art.tables.model}.cert.json"
+        files[cert + SUFFIX] = sign(key, files[cert].encode("utf-8"))
+    atomic_write_dir(args.output, files)
+    print(f"  wrote {len(files)} files to {args.output}: {', '.join(sorted(files))}")
     if args.report:
         print_report(art)
     return 0

@@ -64,6 +64,13 @@ def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.verify.pipeline import default_pipeline, load_spec
     from iswhm_dsl.verify.outputs import json_report, junit, sarif, text
 
+    if getattr(args, "trust_key", None):      # an unusable key is bad input (exit 2), checked before any work
+        from iswhm_dsl.errors import IswhmError
+        from iswhm_dsl.release.signing import load_public_key
+
+        if not args.tables:
+            raise IswhmError.at("E010", "--trust-key needs --tables DIR", hint="iswhm verify SPEC --tables DIR --trust-key PUB")
+        args.trust_key_loaded = load_public_key(args.trust_key)
     extra: dict = {}
     for cls in _check_classes():
         extra.update(cls.options_from_args(args))

@@ -1,7 +1,8 @@
 """The release pipeline: compile -> bounds -> verify -> tables -> C -> certificate, in memory.
 
 ``build_artifacts`` compiles a model, bounds its target, runs the verifier, builds the runtime tables
-and renders the C evaluator, telemetry, preprocessing and the sealed certificate; nothing is written
+and renders the C evaluator, telemetry, preprocessing and the certificate (which records the
+options, so ``verify --tables`` can rebuild the same files); nothing is written
 (``iswhm tables`` writes the files all or nothing). See docs/tables.md.
 """
 from __future__ import annotations
@@ -104,9 +105,12 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
         files.update(preprocess_c.render(pp_plan))
     files[f"{tables.model}.circuit.json"] = circuit_json
     sizes = tables.sizes()
+    options = {"target": target.name, "target_error": None if eps is None else str(eps),
+               "floor": None if floor is None else str(floor), "telemetry_bits": int(telemetry_bits),
+               "bounds_search": int(bounds_search), "seed": int(seed), "derivatives": derivatives}
     cert = certificate.build(model, tables, circuit_json, files, report, tb, layout.to_dict(), eps,
                              {"ram_bytes": sizes["ram_total"], "flash_bytes": sizes["flash_total"],
                               "ram": sizes["ram"], "flash": sizes["flash"], "method": "table bytes computed from "
-                              "the C types (docs/tables.md); `iswhm tables --report` measures the ARM build"})
+                              "the C types (docs/tables.md); `iswhm tables --report` measures the ARM build"}, options)
     files[f"{tables.model}.cert.json"] = cert
     return Artifacts(files, tables, tb, report, model, layout, eps)

@@ -1,56 +1,74 @@
-"""The ``tables`` check (ISW7xx): generated runtime tables on disk still encode the verified spec.
+"""The ``tables`` check (ISW7xx): DIR is exactly what this iswhm builds from this spec (translation validation).
 
-``iswhm verify SPEC --tables DIR`` re-reads DIR: the certificate's seal (a hand edit is refused), the
-file list (missing and extra files), every file's sha256, the spec hash (a stale table after a spec
-edit), then parses ``<model>_tables.c`` back, checks it row by row against the tables the shipped
-circuit gives on the certified target (a constant changed by one bit names its table row), rebuilds
-the circuit the tables encode and re-runs the verifier's equivalence check and the error bounds
-against the spec, and re-renders the evaluator and telemetry sources to confirm they are the tool's.
-A relative DIR that does not exist in the working directory is looked up beside the spec.
+``iswhm verify SPEC --tables DIR`` lists DIR without following links (a symlink, subdirectory or special
+file is refused, ISW712), reads its one certificate within limits (ISW703 when it is not one: unreadable,
+too deep, wrongly typed options, integrity hash mismatch), validates the build options it records, runs
+the same release build ``iswhm tables`` runs with those options, in memory, and compares every file
+byte for byte (ISW704, the first differing line). The list of files comes from the rebuild, never from
+the certificate: a file the rebuild makes that DIR lacks is ISW701, a file DIR holds that the rebuild
+does not make is ISW702. The certificate is compared field by field with the rebuilt one, so every
+claim (equivalence method and error probability, bounds, floor, RAM, flash, hashes, checks) is
+recomputed and each difference names its field (ISW705 spec hash, ISW709 any other claim, ISW710
+verification). A differing tables file is also parsed back to name its row (ISW706–ISW708,
+tables_diagnose.py). With ``--trust-key PUB`` the detached signature ``<model>.cert.json.sig`` must
+verify over the certificate (ISW713). A relative DIR that does not exist in the working directory is
+looked up beside the spec. Threat model: docs/verify.md.
 """
 from __future__ import annotations
 
 import argparse
-from fractions import Fraction
 from pathlib import Path
 
 from iswhm_dsl.verify.findings import Finding, Location, Rule
 from iswhm_dsl.verify.check_base import Check
-from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
+from iswhm_dsl.verify.context import VerifyContext
+
+REGEN = "regenerate with `iswhm tables` into an empty directory; never edit generated files"
+SHOWN_FIELDS = 20
 
 
 class TablesCheck(Check):
     name = "tables"
-    title = "Generated runtime tables encode the verified spec (certificate, hashes, rebuild)"
+    title = "Generated runtime tables are exactly what this iswhm builds from the spec (rebuild and compare)"
     needs_circuit = False
     rules = (
         Rule("ISW700", "note", "tables verified",
-             "The certificate is sealed, every file matches its hash, the tables rebuild into a circuit equivalent "
-             "to the spec (method and error probability stated) with the certified bounds."),
-        Rule("ISW701", "error", "file missing", "A file the certificate lists (or the certificate itself) is not in DIR."),
-        Rule("ISW702", "error", "extra file", "DIR holds a file the certificate does not cover."),
-        Rule("ISW703", "error", "certificate edited or unreadable",
-             "The certificate's certificate_sha256 does not match its content (hand edit), or it is not a "
-             "certificate."),
-        Rule("ISW704", "error", "file changed since generation", "A file's sha256 differs from the certificate's."),
+             "DIR holds exactly the files this iswhm builds from this spec with the options the certificate records, "
+             "byte for byte; every claim of the certificate was recomputed (with --trust-key: its signature verifies)."),
+        Rule("ISW701", "error", "file missing", "A file the rebuild produces (or the certificate) is not in DIR."),
+        Rule("ISW702", "error", "extra file", "DIR holds a regular file the rebuild does not produce."),
+        Rule("ISW703", "error", "certificate unreadable, malformed or edited",
+             "The certificate cannot be read (a device, too large, not UTF-8 or JSON, nested too deep), is not an "
+             "iswhm-cert/1 document, records build options of the wrong type or range (the field is named), does "
+             "not build, or its certificate_sha256 integrity hash does not match its content."),
+        Rule("ISW704", "error", "file differs from the rebuild",
+             "A file's bytes differ from the file this iswhm builds from the spec with the recorded options; the "
+             "finding names the first differing line."),
         Rule("ISW705", "error", "stale tables", "The spec's normalised hash differs from the one the tables were "
              "generated from: the spec was edited afterwards. Regenerate with `iswhm tables`."),
         Rule("ISW706", "error", "tables unreadable or inconsistent",
-             "The tables file does not parse, breaks a table invariant, or disagrees with its header; the message "
-             "names the table row."),
-        Rule("ISW707", "error", "table row differs from the certified circuit",
-             "Rebuilding the tables from the shipped circuit on the certified target gives a different value in "
-             "the named table row (e.g. a parameter off by one LSB)."),
+             "The shipped tables file does not parse, breaks a table invariant, or disagrees with its header; the "
+             "message names the table row."),
+        Rule("ISW707", "error", "table row differs from the rebuilt tables",
+             "The shipped tables differ from the rebuilt ones in the named table row (e.g. a parameter off by one "
+             "LSB)."),
         Rule("ISW708", "error", "encoded circuit differs from the spec",
-             "The circuit the tables encode is not equivalent to the spec's network polynomial (or is not a valid "
-             "circuit for it)."),
-        Rule("ISW709", "error", "bounds differ from the certificate",
-             "The error bounds recomputed from the tables' circuit, or the runtime floor, differ from what the "
-             "certificate states."),
-        Rule("ISW710", "error", "certificate records a failed verification",
-             "The certificate says verification did not pass when the tables were generated."),
-        Rule("ISW711", "error", "generated source differs from the renderer's",
-             "The evaluator, tables header or telemetry source is not what this tool renders for these tables."),
+             "The circuit the shipped tables encode is not equivalent to the spec's network polynomial (or is not "
+             "a valid circuit for it)."),
+        Rule("ISW709", "error", "certificate claim differs from the recomputed one",
+             "A field of the certificate (bounds, floor, equivalence method or error probability, RAM, flash, a "
+             "file hash, a check result, ...) differs from what the rebuild computes; the finding names the field."),
+        Rule("ISW710", "error", "verification failed",
+             "The certificate records a failed verification, or the spec does not verify now with the recorded "
+             "options."),
+        Rule("ISW711", "error", "renderer output differs",
+             "Retired: a differing generated source is ISW704 (the byte comparison covers every file)."),
+        Rule("ISW712", "error", "not a regular file",
+             "DIR holds a symbolic link, a subdirectory or a special file; a release is regular files only, and "
+             "links are never followed."),
+        Rule("ISW713", "error", "signature missing or invalid",
+             "--trust-key: <model>.cert.json.sig is missing, malformed, made by another key, or does not verify "
+             "over the certificate."),
     )
 
     def enabled(self, options) -> bool:
@@ -59,53 +77,65 @@ class TablesCheck(Check):
     @classmethod
     def add_arguments(cls, parser: argparse.ArgumentParser) -> None:
         g = parser.add_argument_group("generated tables (ISW7xx)")
-        g.add_argument("--tables", metavar="DIR", help="verify the runtime tables generated into DIR by `iswhm tables`")
+        g.add_argument("--tables", metavar="DIR", help="verify that DIR is exactly what `iswhm tables` builds "
+                       "from the spec (rebuild and compare)")
+        g.add_argument("--trust-key", metavar="PUB", help="with --tables: require a signature by this Ed25519 "
+                       "public key (PEM) on the certificate (pip install 'iswhm[sign]')")
 
     @classmethod
     def options_from_args(cls, args: argparse.Namespace) -> dict:
-        return {"tables": getattr(args, "tables", None)}
+        return {"tables": getattr(args, "tables", None), "trust_key": getattr(args, "trust_key_loaded", None)}
 
     # ---- run -----------------------------------------------------------------------------------
     def run(self, ctx: VerifyContext) -> list[Finding]:
-        from iswhm_dsl.codegen import certificate
+        from iswhm_dsl.release import tables_rebuild as rb
 
         directory = self._directory(ctx)
-        if not directory.is_dir():
-            return [self.finding("ISW701", f"{directory} is not a directory of generated tables",
-                                 Location(file=str(directory)), "generate it with `iswhm tables SPEC --target T -o DIR`")]
-        out: list[Finding] = []
-        certs = sorted(p.name for p in directory.glob("*.cert.json"))
+        if directory.is_symlink() or not directory.is_dir():
+            return [self.finding("ISW701", f"{directory} is not a directory of generated tables", _at(directory),
+                                 "generate it with `iswhm tables SPEC --target T -o DIR`")]
+        regular, refused = rb.listing(directory)
+        out = [self.finding("ISW712", f"{name} is {what}; a release holds regular files only", _at(directory / name),
+                            REGEN) for name, what in refused]
+        certs = sorted(n for n in regular if n.endswith(".cert.json"))
         if len(certs) != 1:
-            return [self.finding("ISW701", f"{directory}: expected exactly one *.cert.json, found "
-                                 f"{len(certs)}{': ' + ', '.join(certs) if certs else ''}", Location(file=str(directory)),
-                                 "regenerate with `iswhm tables`")]
-        cert_path = directory / certs[0]
-        cert, problem = certificate.unseal(cert_path.read_text(encoding="utf-8", errors="replace"))
+            found = ", ".join(certs) if certs else "none"
+            return out + [self.finding("ISW701", f"{directory}: expected exactly one regular *.cert.json, found {found}",
+                                       _at(directory), REGEN)]
+        cert_path = regular[certs[0]]
+        cert, problem = rb.read_certificate(cert_path)
         if problem:
-            out.append(self.finding("ISW703", problem, Location(file=str(cert_path)),
-                                    "never edit the certificate; regenerate it with `iswhm tables`"))
-            if cert is None or not isinstance(cert.get("files"), dict):
-                return out
-        facts: dict = {"directory": str(directory), "certificate": certs[0]}
+            out.append(self.finding("ISW703", f"{cert_path.name}: {problem}", _at(cert_path), REGEN))
+        if cert is None:
+            return out
+        options, bad = rb.recorded_options(cert)
+        out += [self.finding("ISW703", f"{cert_path.name}: {field} {what}", _at(cert_path), REGEN) for field, what in bad]
+        if options is None:
+            return out
+        from iswhm_dsl.errors import IswhmError
+
+        try:
+            art = rb.rebuild(ctx.model, ctx.spec_path, options)
+        except IswhmError as exc:
+            return out + [self.finding("ISW703", f"{cert_path.name}: the recorded options do not build this spec: "
+                                       f"{exc.diagnostics[0].message}", _at(cert_path), REGEN)]
+        facts = {"directory": str(directory), "certificate": certs[0], "files": sorted(art.files),
+                 "target": art.tables.target.name}
         ctx.facts[self.name] = facts
-        out += self._files(directory, cert, cert_path)
-        spec_hash = certificate.sha256(certificate.normalised_spec(ctx.model))
-        if cert.get("spec", {}).get("sha256") != spec_hash:
-            out.append(self.finding("ISW705", f"the tables were generated from a spec hashing to "
-                                    f"{cert.get('spec', {}).get('sha256')}, this spec hashes to {spec_hash}",
-                                    Location(span=_span(ctx), file=str(cert_path)),
-                                    "regenerate with `iswhm tables` (the spec changed since)"))
-        if not cert.get("verified", False):
-            out.append(self.finding("ISW710", "the certificate records that verification did not pass",
-                                    Location(file=str(cert_path))))
-        out += self._rebuild(ctx, directory, cert, facts)
+        if not art.passed:
+            failing = [f"{f.code}" for f in art.report.findings if art.report.failing(f)]
+            out.append(self.finding("ISW710", f"this spec does not verify with the recorded options "
+                                    f"({', '.join(sorted(set(failing))) or 'bounds above the target error'})",
+                                    _at(cert_path), "fix the spec, then regenerate with `iswhm tables`"))
+        out += self._compare(ctx, directory, regular, refused, art, cert, cert_path)
+        out += self._signature(ctx, directory, regular, art, facts)
         if not any(f.severity == "error" for f in out):
-            eq = facts.get("equivalence", {})
-            out.append(self.finding("ISW700", f"{directory.name}: {len(cert['files']) + 1} files match the sealed "
-                                    f"certificate; the tables ({cert['target']['name']}) rebuild into a circuit "
-                                    f"equivalent to the spec ({eq.get('method')}, error probability "
-                                    f"{eq.get('error_probability')}) with the certified bounds",
-                                    Location(file=str(directory))))
+            eq = next((r.facts for r in art.report.results if r.name == "equivalence"), {})
+            signed = (", signature by the trusted key verified" if facts.get("signed") else "")
+            out.append(self.finding("ISW700", f"{directory.name}: all {len(art.files)} files are byte for byte what "
+                                    f"this iswhm builds from the spec ({art.tables.target.name}; equivalence "
+                                    f"{eq.get('method')}, error probability {eq.get('error_probability')}; every "
+                                    f"certificate claim recomputed{signed})", _at(directory)))
         return out
 
     def _directory(self, ctx: VerifyContext) -> Path:
@@ -116,224 +146,109 @@ class TablesCheck(Check):
                 raw = beside
         return raw
 
-    # ---- files and hashes ----------------------------------------------------------------------
-    def _files(self, directory: Path, cert: dict, cert_path: Path) -> list[Finding]:
-        from iswhm_dsl.codegen import certificate
-
-        out = []
-        listed = dict(cert["files"])
-        present = sorted(p.name for p in directory.iterdir() if p.is_file())
-        for name in sorted(set(present) - set(listed) - {cert_path.name}):
-            out.append(self.finding("ISW702", f"{name} is not covered by the certificate", Location(file=str(directory / name)),
-                                    "remove it, or regenerate into an empty directory"))
-        for name, digest in sorted(listed.items()):
-            path = directory / name
-            if not path.is_file():
-                out.append(self.finding("ISW701", f"{name} is listed in the certificate but missing",
-                                        Location(file=str(path)), "regenerate with `iswhm tables`"))
-                continue
-            actual = certificate.sha256(path.read_bytes())
-            if actual != digest:
-                out.append(self.finding("ISW704", f"{name} hashes to {actual}, the certificate says {digest}",
-                                        Location(file=str(path)), "regenerate with `iswhm tables`; never edit "
-                                        "generated files"))
-        return out
-
-    # ---- parse back, compare, rebuild, equivalence, bounds ---------------------------------------
-    def _rebuild(self, ctx: VerifyContext, directory: Path, cert: dict, facts: dict) -> list[Finding]:
-        from iswhm_dsl.ac import serialize
-        from iswhm_dsl.errors import IswhmError
-        from iswhm_dsl.codegen import read_tables_c
-        from iswhm_dsl.tables.layout import build_tables, circuit_of, first_difference
-
-        model = ctx.model
-        prefix = cert.get("model", {}).get("c_prefix", "")
-        tpath = directory / f"{prefix}_tables.c"
-        hpath = directory / f"{prefix}_tables.h"
-        cpath = directory / cert.get("circuit", {}).get("file", f"{prefix}.circuit.json")
-        if not tpath.is_file() or not cpath.is_file():
-            return []                                          # reported as missing files
-        text = tpath.read_text(encoding="utf-8", errors="replace")
-        try:
-            parsed = read_tables_c.parse_tables_c(text, model.names, [v.states for v in model.variables], check_words=False)
-        except read_tables_c.ParseError as exc:
-            return [self.finding("ISW706", f"{tpath.name}: {exc}", Location(file=str(tpath)))]
-        problems = parsed.problems()
-        if hpath.is_file():
-            problems += [f"{hpath.name}: {p}" for p in read_tables_c.header_problems(parsed, hpath.read_text())]
-        if problems:
-            return [self.finding("ISW706", f"{tpath.name}: {p}", Location(file=str(tpath), table_row=_row(p)))
-                    for p in problems[:10]]
-        if parsed.target.name != cert.get("target", {}).get("name"):
-            return [self.finding("ISW709", f"the tables are for {parsed.target.name}, the certificate for "
-                                 f"{cert.get('target', {}).get('name')}", Location(file=str(tpath)))]
-        try:
-            shipped = serialize.from_json(cpath.read_text(encoding="utf-8", errors="replace"), str(cpath))
-        except IswhmError as exc:
-            return [self.finding("ISW708", f"{cpath.name} is not a usable circuit: {exc.diagnostics[0].message}",
-                                 Location(file=str(cpath)))]
-        from iswhm_dsl.tables.emulate import clamps_of
+    # ---- compare every file with the rebuild ---------------------------------------------------
+    def _compare(self, ctx, directory: Path, regular: dict, refused: list, art, cert: dict, cert_path: Path) -> list:
+        from iswhm_dsl.errors import IswhmError, Span
+        from iswhm_dsl.release import signing, tables_diagnose, tables_rebuild as rb
 
         out: list[Finding] = []
-        try:
-            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), model.health_outputs(),
-                                    parsed.floor_raw, parsed.derivatives)
-        except IswhmError as exc:
-            expected = None
-            out.append(self.finding("ISW708", f"{cpath.name}: {exc.diagnostics[0].message}", Location(file=str(cpath))))
-        if expected is not None:
-            diff = first_difference(parsed, expected)
-            if diff:
-                out.append(self.finding("ISW707", f"{tpath.name}: {diff} (tables / certified circuit on "
-                                        f"{parsed.target.name})",
-                                        Location(span=_row_span(tpath, text, prefix, diff), file=str(tpath),
-                                                 table_row=_row(diff)),
-                                        "regenerate with `iswhm tables`; never edit generated tables"))
-            else:                      # the parameters are the circuit's: the lookup words must be theirs
-                out += [self.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, prefix, p),
-                                                                             file=str(tpath), table_row=_row(p)),
-                                     "regenerate with `iswhm tables`; never edit generated tables")
-                        for p in read_tables_c.lookup_word_problems(parsed)[:5]]
-            out += self._sources(directory, parsed, cert)
-        exact, entries = _params_from(shipped, parsed)
-        rebuilt = circuit_of(parsed, exact, entries)
-        out += self._equivalence(ctx, rebuilt, tpath, facts)
-        out += self._bounds(ctx, rebuilt, parsed, cert, tpath)
-        return out
-
-    def _sources(self, directory: Path, parsed, cert: dict) -> list[Finding]:
-        from iswhm_dsl.codegen import header, tables_c, telemetry
-
-        meta = {"model": parsed.model, "target": parsed.target.name, "spec_sha256": cert["spec"]["sha256"],
-                "circuit_sha256": cert["circuit"]["sha256"]}
-        want = tables_c.render_all(parsed, meta)
-        bits = int(cert.get("telemetry", {}).get("bits", telemetry.DEFAULT_BITS))
-        want.update(telemetry.render_c(telemetry.layout_for(parsed, bits), parsed.model,
-                                       header.banner("iswhm_telemetry", meta)))
-        out = []
-        for name, text in sorted(want.items()):
+        skipped = {name for name, _ in refused}
+        sig_name = f"{art.tables.model}.cert.json{signing.SUFFIX}"
+        for name in sorted(set(regular) - set(art.files) - {sig_name}):
+            out.append(self.finding("ISW702", f"{name} is not a file this iswhm builds from the spec",
+                                    _at(directory / name), "remove it, or regenerate into an empty directory"))
+        contents: dict[str, bytes] = {}
+        for name, text in sorted(art.files.items()):
             path = directory / name
-            if name.endswith("_tables.c") or not path.is_file():
+            if name in skipped:
+                continue                                    # already refused (ISW712)
+            if name not in regular:
+                out.append(self.finding("ISW701", f"{name} is missing (the rebuild produces it)", _at(path), REGEN))
                 continue
-            have = path.read_text(encoding="utf-8", errors="replace")
-            if have != text:
-                line = next((k + 1 for k, (a, b) in enumerate(zip(have.split("\n"), text.split("\n"))) if a != b),
-                            min(have.count("\n"), text.count("\n")) + 1)
-                from iswhm_dsl.errors import Span
-
-                out.append(self.finding("ISW711", f"{name} differs from the renderer's output from line {line}",
-                                        Location(span=Span(str(path), line, 1), file=str(path)),
-                                        "regenerate with `iswhm tables`"))
+            want = text.encode("utf-8") if isinstance(text, str) else text
+            try:
+                have = rb.read_file(path)
+            except IswhmError as exc:
+                out.append(self.finding("ISW704", f"{name}: {exc.diagnostics[0].message}", _at(path), REGEN))
+                continue
+            contents[name] = have
+            if have != want:
+                line = rb.first_line(have, want)
+                out.append(self.finding("ISW704", f"{name} differs from the rebuilt file from line {line}",
+                                        Location(span=Span(str(path), line, 1), file=str(path)), REGEN))
+        tname, hname = f"{art.tables.model}_tables.c", f"{art.tables.model}_tables.h"
+        if tname in contents and contents[tname] != art.files[tname].encode("utf-8"):
+            header = contents.get(hname)
+            out += tables_diagnose.explain(self, ctx, directory / tname, contents[tname].decode("utf-8", "replace"),
+                                           directory / hname, None if header is None else
+                                           header.decode("utf-8", "replace"), art)
+        out += self._claims(cert, art, cert_path)
         return out
 
-    def _equivalence(self, ctx: VerifyContext, rebuilt, tpath: Path, facts: dict) -> list[Finding]:
-        from iswhm_dsl.verify.checks.equivalence import EquivalenceCheck
+    def _claims(self, cert: dict, art, cert_path: Path) -> list[Finding]:
+        """Every field of the shipped certificate against the rebuilt one."""
+        import json
 
-        o = ctx.options
-        sub = VerifyContext(ctx.model, VerifyOptions(max_joint=o.max_joint, trials=o.trials, seed=o.seed),
-                            spec_path=ctx.spec_path, circuit=rebuilt)
-        if sub.circuit() is None:
-            return [self.finding("ISW708", f"{tpath.name}: the tables encode an invalid circuit: "
-                                 f"{f.message}", Location(file=str(tpath), node=f.location.node))
-                    for f in sub.circuit_findings()[:5]]
-        found = EquivalenceCheck().run(sub)
-        eq = sub.facts.get("equivalence", {})
-        facts["equivalence"] = {"method": eq.get("method"), "error_probability": eq.get("error_probability")}
-        return [self.finding("ISW708", f"{tpath.name}: the circuit the tables encode differs from the spec: "
-                             f"[{f.code}] {f.message}", Location(file=str(tpath), variable=f.location.variable))
-                for f in found if f.severity == "error"]
+        from iswhm_dsl.codegen import certificate
+        from iswhm_dsl.release import tables_rebuild as rb
 
-    def _bounds(self, ctx: VerifyContext, rebuilt, parsed, cert: dict, tpath: Path) -> list[Finding]:
-        from iswhm_dsl.verify.analysis import bounds
-
-        b = cert.get("bounds", {})
-        eps = Fraction(b["target_error"]) if b.get("target_error") else None
-        floor = Fraction(b["floor"]) if b.get("floor") else None
-        tb = bounds.analyse(rebuilt, parsed.target, ctx.model.health_outputs(), eps, floor, parsed.derivatives)
-        got = tb.certificate(ctx.model.names)
+        want = json.loads(art.files[f"{art.tables.model}.cert.json"])
+        skip = {certificate.HASH_KEY}
+        diffs = [d for d in rb.json_differences({k: v for k, v in cert.items() if k not in skip},
+                                                {k: v for k, v in want.items() if k not in skip})]
         out = []
-        differ = [name for name, entry in sorted(got["posteriors"].items())
-                  if b.get("posteriors", {}).get(name, {}).get("bound") != entry["bound"]]
-        if differ:
-            first = differ[0]
-            claimed = b.get("posteriors", {}).get(first, {}).get("bound")
-            out.append(self.finding("ISW709", f"the bounds recomputed from the tables differ from the certificate on "
-                                    f"{len(differ)} health variable(s); first {first}: recomputed "
-                                    f"{got['posteriors'][first]['bound']}, certified {claimed}",
-                                    Location(file=str(tpath), variable=first)))
-        if parsed.target.kind == "fixed" and parsed.floor_raw != tb.floor_raw:
-            out.append(self.finding("ISW709", f"{parsed.model}_floor_raw is {parsed.floor_raw}, the certified floor "
-                                    f"gives {tb.floor_raw}", Location(file=str(tpath))))
-        if int(cert.get("floor_raw", -1)) != parsed.floor_raw:
-            out.append(self.finding("ISW709", f"{parsed.model}_floor_raw is {parsed.floor_raw}, the certificate says "
-                                    f"{cert.get('floor_raw')}", Location(file=str(tpath))))
+        for field, claimed, recomputed in diffs[:SHOWN_FIELDS]:
+            code = "ISW705" if field.startswith("spec.") else "ISW710" if field == "verified" else "ISW709"
+            out.append(self.finding(code, f"{cert_path.name}: {field} is {_show(claimed)}, the rebuild gives "
+                                    f"{_show(recomputed)}", _at(cert_path), REGEN))
+        if len(diffs) > SHOWN_FIELDS:
+            out.append(self.finding("ISW709", f"{cert_path.name}: {len(diffs) - SHOWN_FIELDS} more fields differ "
+                                    "from the rebuild", _at(cert_path), REGEN))
         return out
 
+    # ---- authenticity ----------------------------------------------------------------------------
+    def _signature(self, ctx, directory: Path, regular: dict, art, facts: dict) -> list[Finding]:
+        from iswhm_dsl.errors import IswhmError
+        from iswhm_dsl.release import signing, tables_rebuild as rb
 
-def _params_from(shipped, parsed):
-    """Exact parameter values for the rebuilt circuit: the shipped circuit's where the raw word is its
-    rounding, else the raw word's own value (so a changed constant changes the rebuilt circuit)."""
-    import numpy as np
-
-    from iswhm_dsl.ac.circuit import Op
-    from iswhm_dsl.tables.layout import same_word
-
-    nodes = np.flatnonzero(shipped.op == Op.PARAM).tolist()
-    t = parsed.target
-    exact, entries = [], []
-    for k, raw in enumerate(parsed.param):
-        if k < len(nodes):
-            x = shipped.param_exact[nodes[k]]
-            entries.append(shipped.param_entries[nodes[k]])
-            exact.append(x if same_word(t.from_fraction(x), raw) else t.to_fraction(raw))
-        else:
-            entries.append(())
-            exact.append(t.to_fraction(raw))
-    return exact, entries
-
-
-def _row(message: str) -> int | None:
-    import re
-
-    m = re.search(r"\brow (\d+)", message)
-    return int(m.group(1)) if m else None
+        key = ctx.options.extra.get("trust_key")
+        sig_name = f"{art.tables.model}.cert.json{signing.SUFFIX}"
+        cert_name = f"{art.tables.model}.cert.json"
+        if key is None:
+            facts["signature"] = "present, not checked (no --trust-key)" if sig_name in regular else "none"
+            return []
+        where = _at(directory / sig_name)
+        hint = "sign the release with `iswhm tables --sign-key KEY` (the holder of the trusted key)"
+        if sig_name not in regular:
+            return [self.finding("ISW713", f"{sig_name} is missing: --trust-key needs a signed release", where, hint)]
+        if cert_name not in regular:
+            return [self.finding("ISW713", f"{sig_name}: there is no {cert_name} to check it against", where, hint)]
+        try:
+            text = rb.read_file(directory / sig_name).decode("utf-8", "replace")
+            cert_bytes = rb.read_file(directory / cert_name)
+        except IswhmError as exc:
+            return [self.finding("ISW713", f"{sig_name}: {exc.diagnostics[0].message}", where, hint)]
+        problem = signing.check(key, cert_bytes, text)
+        if problem:
+            return [self.finding("ISW713", f"{sig_name}: {problem}", where, hint)]
+        facts["signed"] = signing.key_id(key)
+        return []
 
 
-def _span(ctx):
+def _at(path: Path) -> Location:
     from iswhm_dsl.errors import Span
 
-    return Span(ctx.spec_path) if ctx.spec_path else None
+    return Location(span=Span(str(path)), file=str(path))
 
 
-def _row_span(path: Path, text: str, prefix: str, diff: str):
-    """File, line and column of the differing row inside its C array."""
-    import re
+def _show(value) -> str:
+    import json
 
-    from iswhm_dsl.errors import Span
-
-    m = re.match(r"(\w+) row (\d+)", diff)
-    if not m:
-        return None
-    name, row = f"{prefix}_{m.group(1)}", int(m.group(2))
-    decl = re.search(r"const\s+\w+\s+" + re.escape(name) + r"\[\d+\]\s*=\s*\{", text)
-    if not decl:
-        return None
-    pos = decl.end()
-    body_end = text.find("};", pos)
-    body = text[pos:body_end]
-    depth = count = 0
-    for k, ch in enumerate(body):
-        if count == row and ch not in " \n,{":
-            before = text[:pos + k]
-            line = before.count("\n") + 1
-            return Span(str(path), line, pos + k - before.rfind("\n"))
-        if ch == "{":
-            depth += 1
-        elif ch == "}":
-            depth -= 1
-        elif ch == "," and depth == 0:
-            count += 1
-    return None
+    try:
+        text = json.dumps(value, sort_keys=True)
+    except (TypeError, ValueError, RecursionError):
+        text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 __all__ = ["TablesCheck"]
