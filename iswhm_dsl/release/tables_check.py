@@ -194,8 +194,9 @@ class TablesCheck(Check):
 
         want = json.loads(art.files[f"{art.tables.model}.cert.json"])
         skip = {certificate.HASH_KEY}
-        diffs = [d for d in rb.json_differences({k: v for k, v in cert.items() if k not in skip},
-                                                {k: v for k, v in want.items() if k not in skip})]
+        diffs = rb.json_differences({k: v for k, v in cert.items() if k not in skip},
+                                    {k: v for k, v in want.items() if k not in skip})
+        diffs.sort(key=lambda d: (not d[0].startswith(("spec.", "verified")), d[0]))   # stale / failed first
         out = []
         for field, claimed, recomputed in diffs[:SHOWN_FIELDS]:
             code = "ISW705" if field.startswith("spec.") else "ISW710" if field == "verified" else "ISW709"

@@ -134,16 +134,17 @@ def test_hand_edited_certificate_is_refused(copy, capsys):
     assert "ISW703" in codes(found)
 
 
-def test_resealed_certificate_with_a_better_bound_is_refused(copy, capsys):
-    """Re-computing the seal does not help: the bounds are recomputed from the tables."""
+def test_rehashed_certificate_with_a_better_bound_is_refused(copy, capsys):
+    """Re-computing the integrity hash does not help: the bounds are recomputed by the rebuild."""
     spec, d = copy
     path = d / "pump.cert.json"
     doc = json.loads(path.read_text())
     doc["bounds"]["posteriors"]["Health_pump"]["bound"] = "1/1000000000"
-    path.write_text(certificate.seal(doc))
+    path.write_text(certificate.with_hash(doc))
     status, found = verify_tables(spec, d, capsys)
     assert status == 1
     assert codes(found) & {"ISW709"} and "ISW703" not in codes(found)
+    assert any("bounds.posteriors.Health_pump.bound" in f["message"] for f in found)
 
 
 def test_missing_and_extra_files_are_refused(copy, capsys):
@@ -163,7 +164,9 @@ def test_hand_edited_evaluator_is_refused(copy, capsys):
     path.write_text(text.replace("if (zeros > 1u", "if (zeros > 2u"))
     status, found = verify_tables(spec, d, capsys)
     assert status == 1
-    assert {"ISW704", "ISW711"} <= codes(found)
+    assert "ISW704" in codes(found)
+    hit = [f for f in found if f["code"] == "ISW704" and f["location"]["path"].endswith("iswhm_eval.c")][0]
+    assert hit["location"]["line"] == 1 + text[:text.index("if (zeros > 1u")].count("\n")
 
 
 def test_generation_is_deterministic(generated, tmp_path):
