@@ -3,7 +3,7 @@
 Usage: python _peers.py REQUEST.json -> prints one JSON object. The request names a Hugin .net file
 (written by iswhm from the same model, so both sides see identical numbers), the evidence cases and
 which peers to run. Measured: compiled-knowledge (default compiler + MarginalsProgram) compile
-time, op nodes, arcs and all-marginals latency per case; pyAgrum LazyPropagation (one engine,
+time, op nodes, arcs, arithmetic operations (arcs - op nodes) and all-marginals latency per case; pyAgrum LazyPropagation (one engine,
 evidence changed per case) latency for all posteriors. Our posteriors for the first cases come
 along so the peers' answers are checked too (max abs difference).
 """
@@ -30,6 +30,7 @@ def run_ck(req: dict) -> dict:
         top = DEFAULT_PGM_COMPILER(example).circuit_top
         out["example_compile_s"] = time.perf_counter() - t0
         out["example_ops"] = int(top.circuit.number_of_op_nodes)
+        out["example_arith_ops"] = int(top.circuit.number_of_operations)
     compiler, used = DEFAULT_PGM_COMPILER, "default"
     t0 = time.perf_counter()
     pgm_cct = compiler(pgm)
@@ -42,6 +43,7 @@ def run_ck(req: dict) -> dict:
         t1 = time.perf_counter()
         circuit = pgm_cct.circuit_top.circuit
     ops, arcs = int(circuit.number_of_op_nodes), int(circuit.number_of_arcs)
+    arith_ops = int(circuit.number_of_operations)
     program = MarginalsProgram(pgm_cct)
     t2 = time.perf_counter()
     rvs = {rv.name: rv for rv in pgm.rvs}
@@ -64,7 +66,7 @@ def run_ck(req: dict) -> dict:
         if time.perf_counter() - t3 > req.get("min_seconds", 1.0):
             break
     per_case = (time.perf_counter() - t3) / reps
-    out.update({"compile_s": t1 - t0, "program_s": t2 - t1, "ops": ops, "arcs": arcs, "compiler": used,
+    out.update({"compile_s": t1 - t0, "program_s": t2 - t1, "ops": ops, "arcs": arcs, "arith_ops": arith_ops, "compiler": used,
                 "single_us": per_case * 1e6, "max_diff": worst})
     return out
 

@@ -1,6 +1,6 @@
 """Benchmark (not a test): compile and evaluation speed against compiled-knowledge and pyAgrum, one table.
 
-Per network (pgmpy's copies of the bnlearn networks): our compile time, AC ops and edges, single-case
+Per network (pgmpy's copies of the bnlearn networks): our compile time, AC op nodes, arithmetic operations (edges - op nodes) and edges, single-case
 all-posteriors latency with the NumPy and the C back end (through ``CompiledModel.query``, which
 builds the result dicts, and for C also the bare kernel call returning arrays), batch throughput at
 N = 10^4 (C and NumPy); against compiled-knowledge 4.2.7 (default compiler, MarginalsProgram) and
@@ -124,10 +124,10 @@ def bench_network(name, args, py, notes):
     path = pgmpy_models_dir() / f"{name}.bif.gz"
     model = load(path)
     t = time.perf_counter()
-    cm = compile_model(model, max_edges=args.max_edges)
+    cm = compile_model(model, heuristic=args.heuristic, max_edges=args.max_edges)
     row["compile_s"] = time.perf_counter() - t
     stats = cm.stats()
-    row.update(ops=stats["ops"], edges=stats["edges"], width=stats["width"])
+    row.update(ops=stats["ops"], arith_ops=stats["arith_ops"], edges=stats["edges"], width=stats["width"])
     t = time.perf_counter()
     plan = cm.plan
     row["plan_s"] = time.perf_counter() - t
@@ -194,12 +194,14 @@ def ratio(a, b):
 def print_table(rows, notes):
     cols = [("network", "network", "s"), ("compile_s", "compile s", ".2f"), ("ck_compile_s", "ck comp s", ".2f"),
             ("ck_program_s", "ck prog s", ".2f"), ("ops", "ops", ",d"), ("ck_ops", "ck ops", ",d"),
-            ("ops/ck", "ops/ck", ".2f"), ("ck_example_ops", "ck ex ops", ",d"), ("edges", "edges", ",d"), ("numpy_us", "np µs", ".0f"),
+            ("ops/ck", "ops/ck", ".2f"), ("ck_example_ops", "ck ex ops", ",d"), ("arith_ops", "arith", ",d"),
+            ("ck_arith_ops", "ck arith", ",d"), ("arith/ck", "arith/ck", ".2f"), ("edges", "edges", ",d"), ("numpy_us", "np µs", ".0f"),
             ("c_us", "C µs", ".1f"), ("c_kernel_us", "Ckern µs", ".1f"), ("ck_single_us", "ck µs", ".1f"),
             ("C/ck", "C/ck", ".2f"), ("agrum_single_us", "agrum µs", ".0f"), ("agrum/C", "agrum/C", ".0f"),
             ("c_batch_per_s", "C batch/s", ",.0f"), ("numpy_batch_per_s", "np batch/s", ",.0f")]
     for r in rows:
         r["ops/ck"] = ratio(r.get("ops"), r.get("ck_example_ops") or r.get("ck_ops"))
+        r["arith/ck"] = ratio(r.get("arith_ops"), r.get("ck_example_arith_ops") or r.get("ck_arith_ops"))
         r["C/ck"] = ratio(r.get("c_kernel_us"), r.get("ck_single_us"))
         r["agrum/C"] = ratio(r.get("agrum_single_us"), r.get("c_us"))
     table = [[h for _, h, _ in cols]]
@@ -232,6 +234,7 @@ def main(argv=None):
     ap.add_argument("--batch", type=int, default=10_000)
     ap.add_argument("--min-seconds", type=float, default=1.0)
     ap.add_argument("--max-edges", type=int, default=50_000_000)
+    ap.add_argument("--heuristic", default="auto", help="our elimination heuristic (default: auto)")
     ap.add_argument("--peer-timeout", type=int, default=900)
     ap.add_argument("--no-peers", action="store_true")
     ap.add_argument("--json", help="also write the rows as JSON here")

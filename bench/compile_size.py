@@ -49,7 +49,7 @@ def measure(name: str, heuristic: str, max_edges: int | None) -> dict:
     row["compile_s"] = time.perf_counter() - t0
     row["compile_cpu_s"] = time.process_time() - c0
     stats = circuit.stats()
-    row.update({k: stats[k] for k in ("nodes", "edges", "ops", "depth", "width")})
+    row.update({k: stats[k] for k in ("nodes", "edges", "ops", "arith_ops", "depth", "width")})
     row["maxrss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return row
 
@@ -71,7 +71,7 @@ def main(argv=None) -> int:
         names = sorted(p[: -len(".bif.gz")] for p in os.listdir(networks_dir()) if p.endswith(".bif.gz"))
     from iswhm_dsl.ac.order import HEURISTICS
 
-    cols = ["network", "vars"] + [f"w:{h}" for h in HEURISTICS] + ["width", "nodes", "edges", "ops", "depth",
+    cols = ["network", "vars"] + [f"w:{h}" for h in HEURISTICS] + ["width", "nodes", "edges", "ops", "arith_ops", "depth",
                                                                    "compile_s", "compile_cpu_s", "maxrss_mb"]
     if not args.json:
         print(" | ".join(cols))

@@ -289,7 +289,7 @@ class CompiledModel:
 
     # ---- statistics ------------------------------------------------------------------------------
     def stats(self) -> dict:
-        """nodes, edges, ops (ADD+MUL+MAX nodes), depth, width (of the elimination order)."""
+        """nodes, edges, ops (ADD+MUL+MAX nodes), arith_ops (edges - ops), depth, width (of the elimination order)."""
         return self.circuit.stats()
 
 

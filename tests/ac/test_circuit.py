@@ -32,11 +32,24 @@ def broken(c: Circuit, **changes) -> str:
 
 def test_valid_circuit_passes_and_reports_stats():
     c = small().check()
-    assert c.stats() == {"nodes": 7, "edges": 6, "ops": 3, "depth": 2, "width": 0}
+    assert c.stats() == {"nodes": 7, "edges": 6, "ops": 3, "arith_ops": 3, "depth": 2, "width": 0}
     assert c.indicator(0, 0) == 0 and c.indicator(0, 1) == 1
     assert c.indicator(0, 2) == -1 and c.indicator(5, 0) == -1
     assert [t.tolist() for t in c.indicator_nodes()] == [[0, 1]]
     assert c.children_of(6).tolist() == [4, 5]
+
+
+def test_arith_ops_counts_one_binary_operation_per_extra_child():
+    # (la*0.3*0.5) + (lb*0.7) + 0.2 by hand: the 3-child MUL is 2 multiplications, the 2-child MUL 1,
+    # the 3-child ADD 2 additions: 5 arithmetic operations in 3 op nodes and 8 edges.
+    c = make_circuit(
+        [Op.INDICATOR, Op.INDICATOR, Op.PARAM, Op.PARAM, Op.PARAM, Op.PARAM, Op.MUL, Op.MUL, Op.ADD],
+        [(), (), (), (), (), (), (0, 2, 3), (1, 4), (5, 6, 7)],
+        {0: (0, 0), 1: (0, 1)},
+        {2: (F(3, 10), ((0, 0, 0),)), 3: (F(1, 2), ()), 4: (F(7, 10), ((0, 0, 1),)), 5: (F(1, 5), ())},
+        8, ["A"], [("t", "f")]).check()
+    assert (c.n_edges, c.n_ops, c.arith_ops) == (8, 3, 5)
+    assert c.stats()["arith_ops"] == 5
 
 
 def test_child_after_parent_is_caught():

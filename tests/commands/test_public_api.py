@@ -24,7 +24,7 @@ def test_compile_is_callable_even_after_its_submodules_are_imported():
     for state, p in joint.items():
         assert abs(r.posteriors["FS"][state] - p / pe) < 1e-12
     assert from_path.stats() == compiled.stats()
-    assert set(compiled.stats()) == {"nodes", "edges", "ops", "depth", "width"}
+    assert set(compiled.stats()) == {"nodes", "edges", "ops", "arith_ops", "depth", "width"}
 
 
 def test_import_configures_nothing_and_loads_no_heavy_optional_dependency():

@@ -176,7 +176,7 @@ def test_stats_and_json_document():
     model = random_model(8, n_vars=5)
     cm = compile_model(model)
     stats = cm.stats()
-    assert list(stats) == ["nodes", "edges", "ops", "depth", "width"]
+    assert list(stats) == ["nodes", "edges", "ops", "arith_ops", "depth", "width"]
     assert stats["nodes"] == cm.circuit.n_nodes and stats["edges"] == cm.circuit.n_edges
     doc = cm.query({"V0": "s0"}, backend="numpy").to_json_dict()
     assert list(doc) == ["evidence_probability", "posteriors", "mpe"]
