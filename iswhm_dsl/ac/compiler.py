@@ -18,7 +18,9 @@ import numpy as np
 
 from iswhm_dsl.ac.builder import ONE, ZERO, Builder
 from iswhm_dsl.ac.circuit import Circuit, Op
-from iswhm_dsl.ac.order import CHOICES, Order, bucket_steps, candidate_orders, elimination_order, explicit_order
+from iswhm_dsl.ac.pairwise import pair_schedule, predict_ops
+from iswhm_dsl.ac.order import (CHOICES, Order, bucket_steps, candidate_orders, elimination_order, explicit_order,
+                                families)
 from iswhm_dsl.errors import CircuitError
 
 
@@ -139,7 +141,21 @@ def _candidates(model, heuristic: str, order: Sequence[str] | None, last: list[s
                               hint="choose one of " + ", ".join(CHOICES))
     if heuristic == "auto":
         return candidate_orders(model, last=last)
+    if heuristic == "ops":
+        return _by_predicted_ops(model, candidate_orders(model, last=last))
     return [elimination_order(model, heuristic, last=last)]
+
+
+def _by_predicted_ops(model, orders: list[Order]) -> list[Order]:
+    """``orders`` sorted by the arithmetic operations a pairwise compile is expected to take."""
+    cards = [v.card for v in model.variables]
+    fams = families(model)
+    kinds = []
+    for v in model.variables:
+        flat = [x for row in v.cpt for x in row]
+        kinds.append((sum(1 for x in flat if x == 0) / len(flat), sum(1 for x in flat if x == 1) / len(flat)))
+    cost = {o.order: predict_ops(cards, fams, o.order, kinds, indicator_hosts(cards, fams, o.order)) for o in orders}
+    return sorted(orders, key=lambda o: cost[o.order])
 
 
 def _guard(pred, max_edges: int | None) -> None:
@@ -158,8 +174,11 @@ def compile_circuit(model, heuristic: str = "auto", order: Sequence[str] | None 
     """Compile ``model`` to a Circuit whose f(lambda(e)) is P(e) (max-product over ``max_vars``).
 
     ``heuristic="auto"`` builds the few best-predicted orders (see AUTO_BUDGET) and returns the
-    circuit with the fewest ops (then edges); the result is deterministic.
+    circuit with the fewest ops (then edges); ``"ops"`` does the same with pairwise products
+    (:mod:`iswhm_dsl.ac.pairwise`), keeping the fewest arithmetic operations (then edges). The
+    result is deterministic.
     """
+    pairwise = heuristic == "ops"
     max_set = list(dict.fromkeys(max_vars or ()))
     candidates = _candidates(model, heuristic, order, max_set)
     _guard(candidates[0].prediction, max_edges)
@@ -172,15 +191,15 @@ def compile_circuit(model, heuristic: str = "auto", order: Sequence[str] | None 
             break
         if k and max_edges is not None and max(cand.prediction.estimate, cand.prediction.peak) > max_edges:
             continue
-        circuit = build_circuit(model, cand, max_set, cpts)
-        if best is None or _size(circuit) < _size(best):
+        circuit = build_circuit(model, cand, max_set, cpts, pairwise)
+        if best is None or _size(circuit, pairwise) < _size(best, pairwise):
             best = circuit
     assert best is not None
     return best
 
 
-def _size(c: Circuit) -> tuple[int, int]:
-    return int(np.count_nonzero(c.op >= Op.ADD)), c.n_edges
+def _size(c: Circuit, arith: bool) -> tuple[int, int]:
+    return (c.arith_ops if arith else c.n_ops), c.n_edges
 
 
 def indicator_hosts(cards: Sequence[int], scopes: Sequence[Sequence[int]], order: Sequence[int]) -> list[int]:
@@ -213,8 +232,60 @@ def indicator_hosts(cards: Sequence[int], scopes: Sequence[Sequence[int]], order
     return host
 
 
-def build_circuit(model, chosen: Order, max_set: Sequence[str] = (), cpts: list[CptCodes] | None = None) -> Circuit:
-    """Variable elimination along ``chosen.order`` (variables in ``max_set`` maximised, not summed)."""
+def _flat_step(b: Builder, members: list, guests: list[int], x: int, own: bool, cluster: tuple[int, ...],
+               cards: Sequence[int], op: int) -> np.ndarray:
+    """One step's products as one flat MUL per cluster entry, summed over ``x`` (in slices when big)."""
+    pos = {u: a for a, u in enumerate(cluster)}
+    shape = tuple(cards[u] for u in cluster)
+    views = [_view(scope, table, pos, shape) for scope, table in members]
+    views += [_view((y,), b.indicators[y], pos, shape) for y in guests]
+    summed = np.empty(shape[:-1], dtype=np.int64)
+    lead = _leading_axes(shape)
+    for index in np.ndindex(*shape[:lead]):  # big clusters in slices, to bound the memory of one step
+        columns = [np.broadcast_to(v, shape)[index].reshape(-1) for v in views]
+        if own:
+            columns.append(_indicator_column(b, x, np.stack(columns, axis=1), cards[x], op))
+        products = b.multiply_rows(np.stack(columns, axis=1))
+        summed[index] = b.sum_rows(products.reshape(-1, cards[x]), op).reshape(shape[lead:-1])
+    return summed
+
+
+def _pairwise_step(b: Builder, operands: list, x: int, lam: int, cluster: tuple[int, ...],
+                   cards: Sequence[int], op: int) -> np.ndarray:
+    """One step's products two at a time (see :mod:`iswhm_dsl.ac.pairwise`), summed over ``x``.
+
+    ``operands`` are (scope, table) pairs; ``lam`` is the index of x's own indicator among them
+    (-1 when another step takes it). When it is in the last product (nothing else multiplies the
+    terms before the sum over x), the rows where x makes no difference share one product
+    (:func:`_indicator_column`).
+    """
+    at = {u: a for a, u in enumerate(cluster)}
+    tables = list(operands)
+    schedule = pair_schedule([frozenset(s) for s, _ in operands], cards)
+    for k, (i, j) in enumerate(schedule):
+        (sa, ta), (sb, tb) = tables[i], tables[j]
+        union = tuple(sorted(set(sa) | set(sb), key=at.__getitem__))
+        pos = {u: a for a, u in enumerate(union)}
+        shape = tuple(cards[u] for u in union)
+        ca = np.broadcast_to(_view(sa, ta, pos, shape), shape).reshape(-1)
+        cb = np.broadcast_to(_view(sb, tb, pos, shape), shape).reshape(-1)
+        if lam in (i, j) and k == len(schedule) - 1:
+            other = cb if i == lam else ca
+            ca, cb = other, _indicator_column(b, x, other[:, None], cards[x], op)
+        tables.append((union, b.multiply_rows(np.stack([ca, cb], axis=1)).reshape(shape)))
+    scope, table = tables[-1]
+    shape = tuple(cards[u] for u in cluster)
+    full = _view(scope, table, at, shape).reshape(-1, cards[x])
+    return b.sum_rows(full, op).reshape(shape[:-1])
+
+
+def build_circuit(model, chosen: Order, max_set: Sequence[str] = (), cpts: list[CptCodes] | None = None,
+                  pairwise: bool = False) -> Circuit:
+    """Variable elimination along ``chosen.order`` (variables in ``max_set`` maximised, not summed).
+
+    ``pairwise``: multiply each step's factors two at a time (clusters up to SLICE_ENTRIES
+    entries; bigger ones are built flat, in slices, to bound the memory of one step).
+    """
     pred = chosen.prediction
     n = len(model.variables)
     cards = [v.card for v in model.variables]
@@ -242,19 +313,15 @@ def build_circuit(model, chosen: Order, max_set: Sequence[str] = (), cpts: list[
         members = [factors.pop(fi) for fi in bucket]
         rest = sorted({u for scope, _ in members for u in scope if u != x}, key=position.__getitem__)
         cluster = tuple(rest) + (x,)
-        pos = {u: a for a, u in enumerate(cluster)}
         shape = tuple(cards[u] for u in cluster)
         op = Op.MAX if x in maximised else Op.ADD
-        views = [_view(scope, table, pos, shape) for scope, table in members]
-        views += [_view((y,), b.indicators[y], pos, shape) for y in guests.get(step, ()) if y != x]
-        summed = np.empty(shape[:-1], dtype=np.int64)
-        lead = _leading_axes(shape)
-        for index in np.ndindex(*shape[:lead]):  # big clusters in slices, to bound the memory of one step
-            columns = [np.broadcast_to(v, shape)[index].reshape(-1) for v in views]
-            if host[x] == step:
-                columns.append(_indicator_column(b, x, np.stack(columns, axis=1), cards[x], op))
-            products = b.multiply_rows(np.stack(columns, axis=1))
-            summed[index] = b.sum_rows(products.reshape(-1, cards[x]), op).reshape(shape[lead:-1])
+        if pairwise and int(np.prod(shape, dtype=np.int64)) <= SLICE_ENTRIES:
+            ys = guests.get(step, [])
+            lam = len(members) + ys.index(x) if host[x] == step else -1
+            summed = _pairwise_step(b, members + [((y,), b.indicators[y]) for y in ys], x, lam, cluster, cards, op)
+        else:
+            summed = _flat_step(b, members, [y for y in guests.get(step, ()) if y != x], x, host[x] == step,
+                                cluster, cards, op)
         if rest:
             factors[next_id] = (tuple(rest), summed.reshape(shape[:-1]))
             for u in rest:

@@ -10,6 +10,10 @@ tie-break rank is given):
 * ``auto``               all of the above, each with several seeded random tie-break restarts,
                          ranked by predicted circuit size (see :func:`predict`); the compiler then
                          builds the best few within a budget and keeps the smallest circuit
+* ``ops``                the same candidates ranked by predicted arithmetic operations of a compile
+                         that multiplies each step's factors two at a time (see
+                         :mod:`iswhm_dsl.ac.pairwise`); the compiler builds the best few that way and
+                         keeps the circuit with the fewest arithmetic operations
 
 A constrained order (for MAP/MPE circuits) eliminates a given set of variables last.
 """
@@ -24,7 +28,7 @@ import numpy as np
 from iswhm_dsl.errors import CircuitError
 
 HEURISTICS = ("min-fill", "min-degree", "weighted-min-fill", "min-size")
-CHOICES = HEURISTICS + ("auto",)
+CHOICES = HEURISTICS + ("auto", "ops")
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from oracles.compile_oracles import (brute_max, brute_probability, chain, exact_
                              random_model)
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.ac.compiler import choose_order, compile_circuit
-from iswhm_dsl.ac.order import HEURISTICS
+from iswhm_dsl.ac.order import CHOICES
 from iswhm_dsl.ac.serialize import to_json
 from iswhm_dsl.errors import CircuitError
 
@@ -51,7 +51,7 @@ def test_darwiche_example_probability_and_derivatives():
     assert exact_value(c, {}) == 1
 
 
-@pytest.mark.parametrize("heuristic", HEURISTICS + ("auto",))
+@pytest.mark.parametrize("heuristic", CHOICES)
 def test_every_evidence_set_matches_brute_force(heuristic):
     model = chain(("A", ("a0", "a1", "a2"), (), [("0.2", "0.5", "0.3")]),
                   ("B", ("b0", "b1"), ("A",), [("0.1", "0.9"), ("1", "0"), ("0.4", "0.6")]),
@@ -82,7 +82,7 @@ def test_derivatives_are_retracted_marginals():
 @given(st.data())
 def test_random_networks_match_brute_force(data):
     model = random_model(data.draw, st)
-    heuristic = data.draw(st.sampled_from(HEURISTICS + ("auto",)))
+    heuristic = data.draw(st.sampled_from(CHOICES))
     c = compile_circuit(model, heuristic=heuristic).check()
     joint = joint_table(model)
     assert exact_value(c, {}) == 1
@@ -97,7 +97,7 @@ def test_random_max_product_circuits_match_brute_force(data):
     n = len(model)
     max_vars = data.draw(st.lists(st.integers(0, n - 1), min_size=1, unique=True))
     names = [model.variables[i].name for i in max_vars]
-    c = compile_circuit(model, max_vars=names).check()
+    c = compile_circuit(model, heuristic=data.draw(st.sampled_from(("auto", "ops"))), max_vars=names).check()
     assert set(c.order[-len(names):]) == set(names)
     joint = joint_table(model)
     for e in all_evidence(model, limit=15, seed=n):
@@ -215,13 +215,14 @@ def test_explicit_order_and_bad_options():
     assert info.value.code == "E411"
 
 
+@pytest.mark.parametrize("heuristic", ["auto", "ops"])
 @pytest.mark.parametrize("name", ["asia", "cancer", "earthquake", "survey"])
-def test_pgmpy_networks_match_brute_force(name):
+def test_pgmpy_networks_match_brute_force(name, heuristic):
     from oracles.networks import pgmpy_network
     from iswhm_dsl.loader import load
 
     model = load(pgmpy_network(name))
-    c = compile_circuit(model).check()
+    c = compile_circuit(model, heuristic=heuristic).check()
     joint = joint_table(model)
     assert exact_value(c, {}) == 1
     rng = random.Random(7)
@@ -230,13 +231,14 @@ def test_pgmpy_networks_match_brute_force(name):
         assert exact_value(c, e) == brute_probability(joint, e)
 
 
+@pytest.mark.parametrize("heuristic", ["auto", "ops"])
 @pytest.mark.parametrize("name", ["sachs", "child", "alarm"])
-def test_larger_networks_sum_to_one_exactly(name):
+def test_larger_networks_sum_to_one_exactly(name, heuristic):
     from oracles.networks import pgmpy_network
     from iswhm_dsl.loader import load
 
     model = load(pgmpy_network(name))
-    c = compile_circuit(model).check()
+    c = compile_circuit(model, heuristic=heuristic).check()
     assert exact_value(c, {}) == 1
     # Summing P(e) over every state of one variable gives P(e without it), exactly.
     rng = random.Random(11)
