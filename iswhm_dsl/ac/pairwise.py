@@ -10,6 +10,7 @@ cost from scopes alone (:func:`predict_ops`) and to build it (:mod:`iswhm_dsl.ac
 """
 from __future__ import annotations
 
+import heapq
 from typing import Sequence
 
 
@@ -24,23 +25,54 @@ def _size(scope, cards: Sequence[int]) -> int:
 def pair_schedule(scopes: Sequence[frozenset[int]], cards: Sequence[int]) -> list[tuple[int, int]]:
     """Which operands to multiply, in turn: each pair (i, j) of operand indices (the product is
     appended as a new operand) is the one whose product table is smallest, ties by smaller inputs
-    and then by index, until one operand is left."""
+    and then by index, until one operand is left. Pair keys wait in a heap; a merged operand's
+    pairs are dropped lazily, so k operands cost O(k^2 log k)."""
     live = {i: frozenset(s) for i, s in enumerate(scopes)}
+    size = {i: _size(s, cards) for i, s in live.items()}
+
+    def key(i: int, j: int) -> tuple[int, int, int, int]:
+        common = _size(live[i] & live[j], cards)
+        return (size[i] * size[j] // common, size[i] + size[j], i, j)
+
+    keys = sorted(live)
+    heap = [key(i, j) for a, i in enumerate(keys) for j in keys[a + 1:]]
+    heapq.heapify(heap)
     out: list[tuple[int, int]] = []
     nxt = len(scopes)
     while len(live) > 1:
-        keys = sorted(live)
-        best = None
-        for a, i in enumerate(keys):
-            for j in keys[a + 1:]:
-                key = (_size(live[i] | live[j], cards), _size(live[i], cards) + _size(live[j], cards), i, j)
-                if best is None or key < best:
-                    best = key
-        _, _, i, j = best
+        _, _, i, j = heapq.heappop(heap)
+        if i not in live or j not in live:
+            continue
         out.append((i, j))
         live[nxt] = live.pop(i) | live.pop(j)
+        size[nxt] = _size(live[nxt], cards)
+        for k in live:
+            if k != nxt:
+                heapq.heappush(heap, key(k, nxt))
         nxt += 1
     return out
+
+
+def step_cost(scopes: list[frozenset[int]], kinds: list[tuple[float, float]], x: int,
+              cards: Sequence[int]) -> tuple[float, frozenset[int], float, float]:
+    """Expected arithmetic operations of one step (its operands' scopes and (zero, one) fractions):
+    the cost, the cluster and the fractions of zero and one entries of the product before the sum.
+
+    A product costs one multiplication per entry where neither side is 0 or 1; a sum over c states
+    one addition per non-zero term but the first.
+    """
+    here, what = list(scopes), list(kinds)
+    total = 0.0
+    for i, j in pair_schedule(here, cards):
+        (za, oa), (zb, ob) = what[i], what[j]
+        union = here[i] | here[j]
+        total += _size(union, cards) * (1.0 - za - oa) * (1.0 - zb - ob)
+        here.append(union)
+        what.append((1.0 - (1.0 - za) * (1.0 - zb), oa * ob))
+    cluster, (z, o) = here[-1], what[-1]
+    c = cards[x]
+    total += (_size(cluster, cards) // c) * (c * (1.0 - z) - (1.0 - z ** c))
+    return total, cluster, z, o
 
 
 def predict_ops(cards: Sequence[int], fams: Sequence[Sequence[int]], order: Sequence[int],
@@ -48,9 +80,8 @@ def predict_ops(cards: Sequence[int], fams: Sequence[Sequence[int]], order: Sequ
     """Expected arithmetic operations of a pairwise elimination along ``order``.
 
     ``kinds`` gives each CPT's fractions of zero and of one entries (independent entries assumed),
-    ``hosts`` the step taking each indicator (see :func:`iswhm_dsl.ac.compiler.indicator_hosts`).
-    A product costs one multiplication per entry where neither side is 0 or 1; a sum over c states
-    one addition per non-zero term but the first. The downward (differential) pass visits the same
+    ``hosts`` the step taking each indicator (see :func:`iswhm_dsl.ac.compiler.indicator_hosts`);
+    each step is costed by :func:`step_cost`. The downward (differential) pass visits the same
     edges, so this one figure ranks orders for both passes.
     """
     scopes: list[frozenset[int] | None] = [frozenset(f) for f in fams]
@@ -74,15 +105,9 @@ def predict_ops(cards: Sequence[int], fams: Sequence[Sequence[int]], order: Sequ
         for y in guests.get(step, ()):
             here.append(frozenset((y,)))
             what.append((0.0, 0.0))
-        for i, j in pair_schedule(here, cards):
-            (za, oa), (zb, ob) = what[i], what[j]
-            union = here[i] | here[j]
-            total += _size(union, cards) * (1.0 - za - oa) * (1.0 - zb - ob)
-            here.append(union)
-            what.append((1.0 - (1.0 - za) * (1.0 - zb), oa * ob))
-        cluster, (z, o) = here[-1], what[-1]
+        cost, cluster, z, o = step_cost(here, what, x, cards)
+        total += cost
         c = cards[x]
-        total += (_size(cluster, cards) // c) * (c * (1.0 - z) - (1.0 - z ** c))
         rest = cluster - {x}
         if rest:
             scopes.append(rest)
