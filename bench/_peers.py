@@ -2,7 +2,7 @@
 
 Usage: python _peers.py REQUEST.json -> prints one JSON object. The request names a Hugin .net file
 (written by iswhm from the same model, so both sides see identical numbers), the evidence cases and
-which peers to run. Measured: compiled-knowledge (default compiler + MarginalsProgram) compile
+which peers to run (``ck_size``: compiled-knowledge's compile alone, for bench/compile_size.py). Measured: compiled-knowledge (default compiler + MarginalsProgram) compile
 time, op nodes, arcs, arithmetic operations (arcs - op nodes) and all-marginals latency per case; pyAgrum LazyPropagation (one engine,
 evidence changed per case) latency for all posteriors. Our posteriors for the first cases come
 along so the peers' answers are checked too (max abs difference).
@@ -14,12 +14,10 @@ import sys
 import time
 
 
-def run_ck(req: dict) -> dict:
+def compile_ck(req: dict):
+    """compiled-knowledge's default compiler on the request's .net: (pgm, compiled, figures)."""
     from ck.in_out.parse_net import read_network
-    from ck.pgm_circuit.marginals_program import MarginalsProgram
-    from ck.pgm_compiler import DEFAULT_PGM_COMPILER
-
-    from ck.pgm_compiler import NamedPGMCompiler
+    from ck.pgm_compiler import DEFAULT_PGM_COMPILER, NamedPGMCompiler
 
     with open(req["net"]) as fh:
         pgm = read_network(fh)
@@ -42,8 +40,21 @@ def run_ck(req: dict) -> dict:
         pgm_cct = compiler(pgm)
         t1 = time.perf_counter()
         circuit = pgm_cct.circuit_top.circuit
-    ops, arcs = int(circuit.number_of_op_nodes), int(circuit.number_of_arcs)
-    arith_ops = int(circuit.number_of_operations)
+    out.update({"compile_s": t1 - t0, "ops": int(circuit.number_of_op_nodes), "arcs": int(circuit.number_of_arcs),
+                "arith_ops": int(circuit.number_of_operations), "compiler": used})
+    return pgm, pgm_cct, out
+
+
+def run_ck_size(req: dict) -> dict:
+    """Only the compile: time, op nodes, arcs, arithmetic operations (for bench/compile_size.py)."""
+    return compile_ck(req)[2]
+
+
+def run_ck(req: dict) -> dict:
+    from ck.pgm_circuit.marginals_program import MarginalsProgram
+
+    pgm, pgm_cct, out = compile_ck(req)
+    t1 = time.perf_counter()
     program = MarginalsProgram(pgm_cct)
     t2 = time.perf_counter()
     rvs = {rv.name: rv for rv in pgm.rvs}
@@ -66,8 +77,7 @@ def run_ck(req: dict) -> dict:
         if time.perf_counter() - t3 > req.get("min_seconds", 1.0):
             break
     per_case = (time.perf_counter() - t3) / reps
-    out.update({"compile_s": t1 - t0, "program_s": t2 - t1, "ops": ops, "arcs": arcs, "arith_ops": arith_ops, "compiler": used,
-                "single_us": per_case * 1e6, "max_diff": worst})
+    out.update({"program_s": t2 - t1, "single_us": per_case * 1e6, "max_diff": worst})
     return out
 
 
@@ -119,7 +129,7 @@ def main() -> None:
     with open(sys.argv[1]) as fh:
         req = json.load(fh)
     out = {}
-    runner = {"ck": run_ck, "agrum": run_agrum}[req["peer"]]
+    runner = {"ck": run_ck, "ck_size": run_ck_size, "agrum": run_agrum}[req["peer"]]
     try:
         out = runner(req)
     except Exception as exc:  # noqa: BLE001 - reported in the table, never hidden
