@@ -108,7 +108,9 @@ def main(argv=None) -> int:
         if args.ck and not args.json:
             what = (f"refused: {ck['error']}" if "error" in ck else
                     f"{ck['ops']:,} op nodes | {ck['arcs']:,} arcs | {ck['arith_ops']:,} arith_ops | "
-                    f"{ck['compile_s']:.3f} s ({ck['compiler']})")
+                    f"{ck['compile_s']:.3f} s ({ck['compiler']})"
+                    + (f" | its own copy of the network: {ck['example_arith_ops']:,} arith_ops in "
+                       f"{ck['example_compile_s']:.3f} s" if "example_arith_ops" in ck else ""))
             print(f"{name} | compiled-knowledge | {what}", flush=True)
         elif args.ck:
             print(json.dumps(dict(ck, network=name, heuristic="compiled-knowledge")))
@@ -132,8 +134,9 @@ def print_row(name: str, heuristic: str, args, cols: list[str], ck: dict) -> Non
         return
     row = json.loads(run.stdout)
     row["heuristic"] = heuristic
-    if ck.get("arith_ops") and "arith_ops" in row:
-        row["arith/ck"] = row["arith_ops"] / ck["arith_ops"]
+    reference = ck.get("example_arith_ops") or ck.get("arith_ops")  # ck's own copy first, as compile_eval
+    if reference and "arith_ops" in row:
+        row["arith/ck"] = row["arith_ops"] / reference
     if args.json:
         print(json.dumps(row))
         return

@@ -114,6 +114,34 @@ def _indicator_column(b: Builder, x: int, terms: np.ndarray, card: int, op: int)
     return col.reshape(-1)
 
 
+def _grouped_indicator_column(b: Builder, x: int, terms: np.ndarray, card: int, op: int) -> np.ndarray:
+    """The lambda_X column for a product that is summed over X next, with equal terms merged.
+
+    Within a row (X varying fastest in ``terms``), the states whose terms are equal and not zero
+    form a class: sum_{x in class} lambda_x * p = p * (sum_{x in class} lambda_x), so the first
+    state of a class gets the shared node sum_{x in class} lambda_x and the others ZERO, one
+    product per class instead of one per state (equal parameters, as ACE exploits them; a row
+    uniform in X is one class).
+    """
+    lam = b.indicators[x]
+    groups = terms.shape[0] // card
+    col = np.broadcast_to(lam, (groups, card)).copy()
+    if card < 2 or groups == 0:
+        return col.reshape(-1)
+    t = terms.reshape(groups, card)
+    first = np.tile(np.arange(card), (groups, 1))  # first[r, s]: the first state whose term equals s's
+    for s in range(card - 1, 0, -1):
+        for u in range(s - 1, -1, -1):
+            first[:, s] = np.where(t[:, u] == t[:, s], u, first[:, s])
+    merged = (first != np.arange(card)) & (t != ZERO)
+    for r in np.flatnonzero(merged.any(axis=1)).tolist():
+        for s in sorted(set(first[r][merged[r]].tolist())):
+            members = tuple(int(lam[u]) for u in np.flatnonzero(first[r] == s).tolist())
+            col[r, s] = b.lambda_sum(x, members, op)
+        col[r, merged[r]] = ZERO
+    return col.reshape(-1)
+
+
 # ``auto`` builds the best-predicted candidate orders while their summed estimate stays within this
 # many edges (at most AUTO_TRIES of them) and keeps the circuit with the fewest ops.
 AUTO_BUDGET = 40_000_000
@@ -256,8 +284,8 @@ def _pairwise_step(b: Builder, operands: list, x: int, lam: int, cluster: tuple[
 
     ``operands`` are (scope, table) pairs; ``lam`` is the index of x's own indicator among them
     (-1 when another step takes it). When it is in the last product (nothing else multiplies the
-    terms before the sum over x), the rows where x makes no difference share one product
-    (:func:`_indicator_column`).
+    terms before the sum over x), equal terms of a row share one product
+    (:func:`_grouped_indicator_column`).
     """
     at = {u: a for a, u in enumerate(cluster)}
     tables = list(operands)
@@ -271,7 +299,7 @@ def _pairwise_step(b: Builder, operands: list, x: int, lam: int, cluster: tuple[
         cb = np.broadcast_to(_view(sb, tb, pos, shape), shape).reshape(-1)
         if lam in (i, j) and k == len(schedule) - 1:
             other = cb if i == lam else ca
-            ca, cb = other, _indicator_column(b, x, other[:, None], cards[x], op)
+            ca, cb = other, _grouped_indicator_column(b, x, other, cards[x], op)
         tables.append((union, b.multiply_rows(np.stack([ca, cb], axis=1)).reshape(shape)))
     scope, table = tables[-1]
     shape = tuple(cards[u] for u in cluster)
