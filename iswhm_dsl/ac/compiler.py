@@ -146,6 +146,9 @@ def _grouped_indicator_column(b: Builder, x: int, terms: np.ndarray, card: int, 
 # many edges (at most AUTO_TRIES of them) and keeps the circuit with the fewest ops.
 AUTO_BUDGET = 40_000_000
 AUTO_TRIES = 8
+# ``ops`` ranks by predicted arithmetic operations, exact where tables have no zeros, ones or equal
+# rows, and builds fewer: a build's fixed cost dominates the compile time of small networks.
+OPS_TRIES = 4
 
 
 def _check_names(model, max_vars: Sequence[str]) -> None:
@@ -213,7 +216,7 @@ def compile_circuit(model, heuristic: str = "auto", order: Sequence[str] | None 
     cpts = [CptCodes(model, v) for v in range(len(model.variables))]
     best: Circuit | None = None
     spent = 0
-    for k, cand in enumerate(candidates[:AUTO_TRIES]):
+    for k, cand in enumerate(candidates[:OPS_TRIES if pairwise else AUTO_TRIES]):
         spent += cand.prediction.estimate
         if k and spent > AUTO_BUDGET:
             break
