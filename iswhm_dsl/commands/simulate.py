@@ -4,8 +4,10 @@ Outputs (written all or nothing into DIR, default ``sim-<scenario>``): ``trace.c
 plant signals, control mode, ISWHM evidence, published posteriors, task events), ``trace.png``
 (the panels of the paper's Figure 7 with the fault onset marked), ``schedule.png`` (a Gantt chart
 of the OSEK tasks around an ISWHM job) and ``report.json`` (the outcome and per-task kernel
-observations). Exit status 0 when the scenario's expected diagnosis holds, 1 when it does not,
-2 for bad input.
+observations), and ``signals.csv``: the integer signals the ISWHM task pushed, as a signal trace
+(docs/diagnosis-tests.md) that ``iswhm replay SPEC DIR/signals.csv --target T`` turns back into the
+simulator's posteriors cycle by cycle, bit for bit. Exit status 0 when the scenario's expected
+diagnosis holds, 1 when it does not, 2 for bad input.
 """
 from __future__ import annotations
 
@@ -27,16 +29,18 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     import time
 
+    from iswhm_dsl.diagnosis.rover_signals import RecordingTask, signals_csv
     from iswhm_dsl.io import atomic_write_dir
     from iswhm_dsl.nxt_sim.rover import outputs
     from iswhm_dsl.nxt_sim.rover.scenario import load_scenario, simulate
 
     scenario = load_scenario(args.scenario)
     t0 = time.perf_counter()
-    result = simulate(scenario, args.seed, args.target)
+    result = simulate(scenario, args.seed, args.target, task_type=RecordingTask)
     wall = time.perf_counter() - t0
     files = {"trace.csv": outputs.trace_csv(result), "trace.png": outputs.trace_png(result),
-             "schedule.png": outputs.schedule_png(result), "report.json": outputs.run_report_json(result, wall)}
+             "schedule.png": outputs.schedule_png(result), "report.json": outputs.run_report_json(result, wall),
+             "signals.csv": signals_csv(result.task)}
     out = args.output or f"sim-{scenario.name}"
     atomic_write_dir(out, files)
     o = result.outcome

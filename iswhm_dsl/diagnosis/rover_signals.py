@@ -6,7 +6,8 @@ and the evidence states, not the integer signals the ISWHM task pushes into the 
 be replayed bit for bit. :class:`RecordingTask` is the ISWHM task noting every value it pushes: the
 sensor readings at their own times, the per-run software and command signals at the time of the
 newest reading of that run, which is where a replay at the same period pushes them again.
-``python -m iswhm_dsl.diagnosis.rover_signals SCENARIO OUT.csv [--target T]`` writes one run's.
+``iswhm simulate`` runs with it and writes the result as ``signals.csv`` beside ``trace.csv``;
+``python -m iswhm_dsl.diagnosis.rover_signals SCENARIO OUT.csv [--target T]`` writes one run's alone.
 """
 from __future__ import annotations
 

@@ -12,7 +12,7 @@ from iswhm_dsl.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 SCEN = ROOT / "specs" / "scenarios"
-FILES = ("trace.csv", "trace.png", "schedule.png", "report.json")
+FILES = ("trace.csv", "trace.png", "schedule.png", "report.json", "signals.csv")
 
 
 @pytest.fixture(scope="module")
