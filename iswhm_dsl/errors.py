@@ -266,4 +266,5 @@ CODES: dict[str, str] = {
     "E741": "bad --faults",
     "E742": "model without a faulty HEALTH state or without an observable node",
     "E743": "a fault hypothesis the flight rules (nearly) never allow",
+    "E744": "campaign options of the other kind: --runs/rover options with a SPEC, --sample/--faults without",
 }

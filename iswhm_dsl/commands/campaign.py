@@ -1,5 +1,10 @@
 """``iswhm campaign --runs N --seed S [--jobs J] [--dask ADDRESS] [--json] [-o FILE]``: a fault campaign.
 
+With a model SPEC (``iswhm campaign SPEC --sample N --seed S [--faults single|double] [--jobs J]
+[--dask ADDRESS]``) it is the model-based campaign of :mod:`iswhm_dsl.commands.model_campaign`
+instead (docs/diagnosis-tests.md); the options of one kind are refused with the other (E744).
+Without a SPEC, the rover campaign:
+
 Each run draws a fault kind (or none), onset, severity, sensor-noise scale and world seed from its
 own RNG keyed by (S, run index), runs the simulated rover with the ISWHM task, and is scored
 against the injected fault's expected health node. Prints the confusion matrix, the false-positive
@@ -17,23 +22,29 @@ TARGETS = ("bfp32", "q31", "q15", "float32")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("campaign", help="run N simulated rover runs with random faults and score the diagnoses")
-    p.add_argument("--runs", type=int, required=True, metavar="N", help="number of runs")
+    p = sub.add_parser("campaign", help="run N simulated rover runs with random faults and score the diagnoses; "
+                       "with a SPEC, a fault campaign on that model")
+    p.add_argument("spec", nargs="?", default=None,
+                   help="a model spec: run the model-based campaign on it (--sample N) instead of the rover's")
+    p.add_argument("--runs", type=int, default=None, metavar="N", help="number of rover runs (without SPEC)")
+    p.add_argument("--sample", type=int, default=None, metavar="N", help="number of samples (with SPEC)")
+    p.add_argument("--faults", default=None, choices=("single", "double"),
+                   help="with SPEC: single (default): nominal and every single fault; double: also every pair")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
     p.add_argument("--jobs", "-j", type=int, default=None, metavar="J",
-                   help="local worker processes (default: os.cpu_count())")
+                   help="local worker processes (default: os.cpu_count(); 1 with SPEC)")
     p.add_argument("--dask", default=None, metavar="ADDRESS",
                    help="run on the Dask scheduler at ADDRESS (tcp://host:8786), or 'local' for a LocalCluster "
                         "of --jobs workers; needs iswhm[dask]")
     p.add_argument("--base", default=None, metavar="SCENARIO",
                    help="scenario spec whose world the runs use (default specs/scenarios/nominal.yaml; its faults "
                         "and expectation are replaced by the draw)")
-    p.add_argument("--mix", default="scenarios", metavar="MIX",
+    p.add_argument("--mix", default=None, metavar="MIX",
                    help="fault kinds and integer weights: 'scenarios' (default), 'all', or kind=weight,...")
     p.add_argument("--noise", default=None, metavar="LO,HI", help="sensor-noise scale range (default 0.5,1.5)")
-    p.add_argument("--horizon-periods", type=float, default=2.0, metavar="K",
+    p.add_argument("--horizon-periods", type=float, default=None, metavar="K",
                    help="a fault counts as detected within K ISWHM periods of its onset (default 2)")
-    p.add_argument("--target", default="bfp32", choices=TARGETS,
+    p.add_argument("--target", default=None, choices=TARGETS,
                    help="arithmetic of the ISWHM task's emulation (default bfp32)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", default=None, metavar="FILE", help="write the JSON report to FILE")
@@ -72,7 +83,42 @@ def check_writable(path: str) -> None:
                             "give a file path in a writable directory")
 
 
+ROVER_ONLY = (("runs", "--runs"), ("base", "--base"), ("mix", "--mix"), ("noise", "--noise"),
+              ("horizon_periods", "--horizon-periods"), ("target", "--target"), ("per_run", "--per-run"),
+              ("progress", "--progress"), ("max_fp_rate", "--max-fp-rate"), ("max_fn_rate", "--max-fn-rate"))
+MODEL_ONLY = (("sample", "--sample"), ("faults", "--faults"))
+
+
+def _given(args: argparse.Namespace, options) -> list[str]:
+    return [flag for name, flag in options if getattr(args, name) not in (None, False)]
+
+
 def run(args: argparse.Namespace) -> int:
+    from iswhm_dsl.errors import IswhmError
+
+    if args.spec is not None:
+        wrong = _given(args, ROVER_ONLY)
+        if wrong:
+            raise IswhmError.at("E744", f"{', '.join(wrong)} belong(s) to the rover campaign, not to a campaign on "
+                                f"the spec {args.spec}", hint="iswhm campaign SPEC --sample N --seed S [--faults "
+                                "single|double] [--jobs J] [--dask ADDRESS]")
+        if args.sample is None:
+            raise IswhmError.at("E744", f"a campaign on the spec {args.spec} needs --sample N (the number of samples)")
+        from iswhm_dsl.commands import model_campaign
+
+        if args.output:
+            check_writable(args.output)
+        return model_campaign.run(args)
+    wrong = _given(args, MODEL_ONLY)
+    if wrong:
+        raise IswhmError.at("E744", f"{', '.join(wrong)} belong(s) to a campaign on a model spec; give the SPEC",
+                            hint="iswhm campaign SPEC --sample N, or the rover campaign: iswhm campaign --runs N")
+    if args.runs is None:
+        raise IswhmError.at("E744", "give --runs N for the rover campaign, or a model SPEC with --sample N")
+    return run_rover(args)
+
+
+def run_rover(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.nxt_sim.campaign.runner import plan_campaign, run_campaign
     from iswhm_dsl.nxt_sim.campaign.draw import parse_mix
@@ -81,7 +127,9 @@ def run(args: argparse.Namespace) -> int:
     noise = parse_range(args.noise, "--noise") if args.noise else None
     if args.output:
         check_writable(args.output)
-    plan = plan_campaign(args.seed, args.base, parse_mix(args.mix), noise, args.target, args.horizon_periods)
+    target = args.target or "bfp32"
+    horizon = 2.0 if args.horizon_periods is None else args.horizon_periods
+    plan = plan_campaign(args.seed, args.base, parse_mix(args.mix or "scenarios"), noise, target, horizon)
     progress = Progress(args.runs, enabled=True if args.progress else None)
     try:
         result = run_campaign(plan, args.runs, args.jobs, args.dask, progress, args.per_run)

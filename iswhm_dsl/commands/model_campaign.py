@@ -1,11 +1,13 @@
-"""``iswhm model-campaign SPEC --sample N --seed S [--faults single|double] [--jobs J] [--json] [-o FILE]``.
+"""``iswhm campaign SPEC --sample N --seed S [--faults single|double] [--jobs J] [--dask ADDR] [--json] [-o FILE]``.
 
 A fault campaign on the model itself, for any spec (:mod:`iswhm_dsl.diagnosis.model_campaign`):
 faults drawn from the HEALTH nodes, the CMD and SENSOR nodes forward-sampled given the fault,
 diagnosed with the compiled circuit. Prints per health node the detection, isolation and
 false-alarm rates, the confusion of injected against diagnosed faults and the ambiguity groups
-(``--json``: the report; ``-o`` writes it). The same seed gives the same report whatever ``--jobs``.
-(``iswhm campaign`` is the rover simulator's campaign.) Exit 0, or 2 for bad input.
+(``--json``: the report; ``-o`` writes it). The same seed gives the same report whatever ``--jobs``
+or ``--dask``. ``iswhm campaign`` without a SPEC is the rover simulator's campaign
+(:mod:`iswhm_dsl.commands.campaign`, which hands a SPEC to :func:`run`); ``iswhm model-campaign
+SPEC ...`` is kept as an alias of ``iswhm campaign SPEC ...``. Exit 0, or 2 for bad input.
 """
 from __future__ import annotations
 
@@ -13,13 +15,15 @@ import argparse
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("model-campaign", help="fault campaign on any spec: inject, sample the sensors, diagnose")
+    p = sub.add_parser("model-campaign", help="alias of 'iswhm campaign SPEC': fault campaign on any spec")
     p.add_argument("spec", help="model file")
     p.add_argument("--sample", type=int, required=True, metavar="N", help="number of samples")
     p.add_argument("--seed", type=int, default=0, metavar="S", help="campaign seed (default 0)")
     p.add_argument("--faults", default="single", choices=("single", "double"),
                    help="single: nominal and every single fault (default); double: also every pair")
     p.add_argument("--jobs", "-j", type=int, default=1, metavar="J", help="worker processes (default 1)")
+    p.add_argument("--dask", default=None, metavar="ADDRESS",
+                   help="run on the Dask scheduler at ADDRESS, or 'local' for a LocalCluster of --jobs workers")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", default=None, metavar="FILE", help="write the JSON report to FILE")
     p.set_defaults(func=run)
@@ -57,7 +61,9 @@ def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.loader import load
 
     model = load(args.spec)
-    report = score(model, args.faults, run_samples(args.spec, args.sample, args.seed, args.faults, args.jobs))
+    jobs = 1 if args.jobs is None else args.jobs
+    samples = run_samples(args.spec, args.sample, args.seed, args.faults or "single", jobs, args.dask)
+    report = score(model, args.faults or "single", samples)
     report["seed"] = args.seed
     doc = json.dumps(report, indent=2, sort_keys=True) + "\n"
     print(doc if args.json else text(report), end="")

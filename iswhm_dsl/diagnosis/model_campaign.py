@@ -118,14 +118,21 @@ def chunks(n: int) -> list[tuple[int, int]]:
     return [(a, min(a + CHUNK, n)) for a in range(0, n, CHUNK)]
 
 
-def run_samples(spec: str, n: int, seed: int, mode: str, jobs: int = 1) -> list:
-    """Every sample's (hypothesis index, P(ok) per health node, redraws), in sample order."""
+def run_samples(spec: str, n: int, seed: int, mode: str, jobs: int = 1, dask=None,
+                dask_timeout_s: float = 15.0) -> list:
+    """Every sample's (hypothesis index, P(ok) per health node, redraws), in sample order. The
+    chunks run here (``jobs`` 1), in a pool of ``jobs`` processes, or with ``dask`` on a Dask
+    cluster: a scheduler address (``tcp://host:8786``), ``local`` (a LocalCluster of ``jobs``
+    workers) or a ``distributed.Client`` (used as it is and left open). Each chunk is the same
+    computation wherever it runs, so the samples are the same."""
     if not 1 <= n <= 10_000_000:
         raise IswhmError.at("E740", f"--sample must be from 1 to 10000000, found {n}")
     if seed < 0 or jobs < 1:
         raise IswhmError.at("E740", f"--seed must be >= 0 and --jobs >= 1, found {seed} and {jobs}")
     parts = chunks(n)
-    if jobs == 1 or len(parts) == 1:
+    if dask is not None:
+        results = _run_dask(spec, seed, mode, parts, dask, jobs, dask_timeout_s)
+    elif jobs == 1 or len(parts) == 1:
         results = [run_chunk(spec, seed, mode, a, b) for a, b in parts]
     else:
         from concurrent.futures import ProcessPoolExecutor
@@ -133,6 +140,47 @@ def run_samples(spec: str, n: int, seed: int, mode: str, jobs: int = 1) -> list:
         with ProcessPoolExecutor(max_workers=min(jobs, len(parts))) as pool:
             results = list(pool.map(run_chunk, *zip(*[(spec, seed, mode, a, b) for a, b in parts])))
     return [s for part in results for s in part]
+
+
+def _run_dask(spec: str, seed: int, mode: str, parts, address, jobs: int, timeout_s: float) -> list:
+    """The chunks on a Dask cluster, gathered in chunk order (workers read ``spec`` by its path)."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise IswhmError.at("E670", "--dask needs dask.distributed, which is not installed",
+                            hint="install iswhm[dask] (pip install 'dask[distributed]>=2024.1')") from None
+    own, cluster = True, None
+    if isinstance(address, Client):
+        client, own = address, False
+    else:
+        try:
+            if address == "local":
+                from distributed import LocalCluster
+
+                cluster = LocalCluster(n_workers=max(1, jobs), threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+                client = Client(cluster)
+            else:
+                client = Client(address, timeout=f"{timeout_s}s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise IswhmError.at("E671", f"cannot reach the Dask scheduler at {address!r}: {exc}",
+                                hint="give the scheduler's address, e.g. tcp://host:8786, or 'local'") from None
+    futures = []
+    try:
+        from pathlib import Path
+
+        where = str(Path(spec).resolve())
+        futures = [client.submit(run_chunk, where, seed, mode, a, b, pure=False) for a, b in parts]
+        return client.gather(futures)
+    except BaseException:
+        if futures:
+            client.cancel(futures)
+        raise
+    finally:
+        if own:
+            client.close()
+            if cluster is not None:
+                cluster.close()
 
 
 def score(model, mode: str, samples, threshold: float = THRESHOLD) -> dict:
