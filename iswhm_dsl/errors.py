@@ -256,6 +256,8 @@ CODES: dict[str, str] = {
     "E708": "signal trace row with the wrong number of fields",
     "E709": "model without evidence mappings",
     "E710": "bad ISWHM period",
+    "E711": "soft evidence with a certified-table target (the bound covers indicators 0/1 only)",
+    "E712": "bad soft-evidence columns (a state missing, partly filled, negative, all zero, a mapped variable)",
     "E720": "case file is not valid YAML",
     "E721": "unknown case key",
     "E722": "missing case key, or not exactly one source of signals",

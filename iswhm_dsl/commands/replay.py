@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import argparse
 
-TARGETS = ("bfp32", "q31", "q15", "float32")
+TARGETS = ("bfp32", "q31", "q15", "float32", "float64")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -17,7 +17,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("spec", help="model file with evidence mappings")
     p.add_argument("trace", help="signal trace CSV (t_ms and one column per evidence signal)")
     p.add_argument("-o", "--output", default=None, metavar="DIR", help="output directory (default replay-<trace>)")
-    p.add_argument("--target", default="bfp32", choices=TARGETS, help="arithmetic of the emulation (default bfp32)")
+    p.add_argument("--target", default="bfp32", choices=TARGETS, help="arithmetic of the emulation (default bfp32); float64: the uncertified float circuit, "
+                        "the only one that takes soft-evidence columns (VAR=STATE)")
     p.add_argument("--period-ms", type=float, default=500.0, help="ISWHM period in ms (default 500)")
     p.set_defaults(func=run)
 
@@ -26,13 +27,13 @@ def run(args: argparse.Namespace) -> int:
     from pathlib import Path
 
     from iswhm_dsl.diagnosis import replay_outputs as out
-    from iswhm_dsl.diagnosis.replay import needed_signals, replay
+    from iswhm_dsl.diagnosis.replay import needed_signals, replay, soft_inputs
     from iswhm_dsl.diagnosis.trace import load_trace
     from iswhm_dsl.io import atomic_write_dir
     from iswhm_dsl.loader import load
 
     model = load(args.spec)
-    trace = load_trace(args.trace, needed_signals(model))
+    trace = load_trace(args.trace, needed_signals(model), *soft_inputs(model))
     rep = replay(model, trace, target=args.target, period_ms=args.period_ms)
     directory = args.output or f"replay-{Path(args.trace).stem}"
     atomic_write_dir(directory, {"posteriors.csv": out.posteriors_csv(rep), "trace.png": out.trace_png(rep),
