@@ -188,11 +188,24 @@ class Circuit:
             self._cache["depth"] = d[self.root] if d else 0
         return self._cache["depth"]
 
+    @property
+    def n_ops(self) -> int:
+        """Op nodes (ADD, MUL, MAX), whatever their number of children."""
+        return int(np.count_nonzero(self.op >= Op.ADD))
+
+    @property
+    def arith_ops(self) -> int:
+        """Binary operations an evaluation performs: an op node of k children costs k - 1.
+
+        Leaves have no children, so this is edges minus op nodes. It is the size compilers such as
+        ACE and compiled-knowledge report (``number_of_operations``); ``ops`` counts n-ary nodes.
+        """
+        return self.n_edges - self.n_ops
+
     def stats(self) -> dict:
-        """nodes, edges, ops (ADD+MUL+MAX nodes), depth and width of the elimination order."""
-        ops = int(np.count_nonzero(self.op >= Op.ADD))
-        return {"nodes": self.n_nodes, "edges": self.n_edges, "ops": ops, "depth": self.depth(),
-                "width": int(self.width)}
+        """nodes, edges, ops (ADD+MUL+MAX nodes), arith_ops (edges - ops), depth, width of the order."""
+        return {"nodes": self.n_nodes, "edges": self.n_edges, "ops": self.n_ops, "arith_ops": self.arith_ops,
+                "depth": self.depth(), "width": int(self.width)}
 
 
 def make_circuit(ops, child_lists, ind, params, root, var_names, var_states, order=(), width=0) -> Circuit:
