@@ -71,24 +71,26 @@ def trace_csv(run) -> str:
 
 
 def _figure_bytes(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=100, metadata={"Software": None})
-    import matplotlib.pyplot as plt
+    from iswhm_dsl.nxt_sim.rover.schedule_plot import figure_bytes
 
-    plt.close(fig)
-    return buf.getvalue()
+    return figure_bytes(fig)
 
 
 def _pyplot():
-    import matplotlib
+    from iswhm_dsl.nxt_sim.rover.schedule_plot import pyplot
 
-    matplotlib.use("Agg", force=True)
-    import matplotlib.pyplot as plt
-
-    return plt
+    return pyplot()
 
 
 def trace_png(run) -> bytes:
+    """trace.png, drawn in matplotlib's default style whatever the local matplotlibrc says."""
+    from iswhm_dsl.nxt_sim.rover.schedule_plot import fixed_style
+
+    with fixed_style():
+        return _trace_png(run)
+
+
+def _trace_png(run) -> bytes:
     """Figure 7's panels: battery, sonar (its "no echo" drawn as such), touch on its own axis, wheel and
     motor speeds with the drive commands, accelerometer, and every health posterior labelled, with the
     fault onset and the detection time marked."""
@@ -156,49 +158,25 @@ def trace_png(run) -> bytes:
     return _figure_bytes(fig)
 
 
-def schedule_window(run, width_ms: float = 25.0) -> tuple[float, float]:
-    """A window that shows an ISWHM job: from 2 ms before the first TaskISWHM release at or after
-    the fault onset (or the first one), ``width_ms`` long."""
-    k = run.world.kernel
-    per_ms = k.clock_hz / 1000.0
-    onset = run.scenario.onset_ms or 0.0
-    releases = [ev.time / per_ms for ev in k.trace if ev.kind == "activate" and ev.task == "TaskISWHM"]
-    after = [r for r in releases if r >= onset] or releases or [0.0]
-    start = max(0.0, after[0] - 2.0)
-    return start, start + width_ms
+def schedule_window(run, width_ms: float = 25.0):
+    """The chart's window (``schedule_plot.run_window``): around the ISWHM job that first detected
+    the fault, else the fault onset, else the first deadline miss, else the first ISWHM job."""
+    from iswhm_dsl.nxt_sim.rover.schedule_plot import run_window
+
+    return run_window(run, width_ms)
 
 
-def schedule_png(run, window: tuple[float, float] | None = None) -> bytes:
-    """A Gantt chart of the OSEK tasks over ``window`` (ms)."""
-    from iswhm_dsl.nxt_sim.osek.trace import execution_intervals
+def schedule_png(run, window=None) -> bytes:
+    """A Gantt chart of the OSEK tasks over ``window`` (a ``trace.Window``; default
+    :func:`schedule_window`): releases, deadlines, preemptions, misses (``schedule_plot``)."""
+    from iswhm_dsl.nxt_sim.rover.schedule_plot import gantt_png
 
-    plt = _pyplot()
-    k = run.world.kernel
-    per_ms = k.clock_hz / 1000.0
-    lo, hi = window or schedule_window(run)
-    names = sorted(k.tasks, key=lambda n: -k.tasks[n].prio)
-    bars: dict[str, list[tuple[float, float]]] = {n: [] for n in names}
-    for task, a, b in execution_intervals(k.trace, k.now):
-        a_ms, b_ms = a / per_ms, b / per_ms
-        if b_ms < lo or a_ms > hi or task not in bars:
-            continue
-        bars[task].append((max(a_ms, lo), min(b_ms, hi) - max(a_ms, lo)))
-    fig, ax = plt.subplots(figsize=(9, 3.2))
-    for i, n in enumerate(names):
-        ax.broken_barh(bars[n], (i - 0.35, 0.7), color=f"C{i}")
-    for ev in k.trace:
-        t_ms = ev.time / per_ms
-        if ev.kind == "activate" and lo <= t_ms <= hi and ev.task in bars:
-            ax.plot([t_ms], [names.index(ev.task) + 0.45], "v", color="black", ms=3)
-    ax.set_yticks(range(len(names)))
-    ax.set_yticklabels([f"{n} (prio {k.tasks[n].prio})" for n in names], fontsize=8)
-    ax.invert_yaxis()
-    ax.set_xlim(lo, hi)
-    ax.set_xlabel("t [ms]")
-    ax.set_title(f"OSEK schedule {lo:.1f}-{hi:.1f} ms (triangles: activations)", fontsize=10)
-    ax.grid(axis="x", alpha=0.3)
-    fig.tight_layout()
-    return _figure_bytes(fig)
+    onset = run.scenario.onset_ms
+    detected = getattr(run.outcome, "detected_ms", None)
+    marks = tuple(m for m in (("fault onset", onset, "tab:orange", "--"),
+                              ("detection", detected, "tab:red", "-.")) if m[1] is not None)
+    return gantt_png(run.world.kernel, window or schedule_window(run),
+                     f"OSEK schedule of scenario {run.scenario.name} (seed {run.scenario.seed})", marks)
 
 
 def run_report(run, wall_s: float) -> dict:
