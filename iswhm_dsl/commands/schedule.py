@@ -17,6 +17,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=10_000.0, metavar="MS",
                    help="simulated time in ms (default 10000)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
+    p.add_argument("--plot", metavar="FILE.png", default=None,
+                   help="also write a Gantt chart (around the first deadline miss, else the lowest-priority "
+                   "task's longest response): releases, deadlines, preemptions, misses in red")
     p.set_defaults(func=run)
 
 
@@ -32,7 +35,16 @@ def run(args: argparse.Namespace) -> int:
         raise IswhmError.at("E010", f"--duration {args.duration:g} ms must be in (0, 3600000]")
     config = load(args.oil)
     costs = load_costs(args.costs, config)
-    report, _ = simulate(config, costs, args.duration)
+    report, kernel = simulate(config, costs, args.duration)
+    if args.plot is not None:
+        from pathlib import Path
+
+        from iswhm_dsl.io import atomic_write
+        from iswhm_dsl.nxt_sim.osek.trace import schedule_window
+        from iswhm_dsl.nxt_sim.rover.schedule_plot import gantt_png
+
+        title = f"OSEK schedule of {Path(args.oil).name} with {Path(args.costs).name}"
+        atomic_write(args.plot, gantt_png(kernel, schedule_window(kernel), title))
     if args.json:
         print(json.dumps(report.as_dict(), indent=2))
     else:

@@ -39,10 +39,7 @@ class Job:
     release: int
     deadline: int | None
     finish: int | None
-
-    @property
-    def missed(self) -> bool:
-        return self.deadline is not None and (self.finish is None or self.finish > self.deadline)
+    missed: bool  # finished past its deadline, or unfinished and already past it
 
 
 @dataclass(frozen=True)
@@ -81,9 +78,11 @@ def task_jobs(kernel, task: str) -> list[Job]:
     state = kernel.tasks[task]
     # an extended task's one activation never ends; its event jobs are not drawn, nor its deadline
     d = None if state.events else state.deadline
-    jobs = [Job(rel, None if d is None else rel + d, fin) for rel, _s, fin, _b in state.stats.jobs]
-    jobs += [Job(job.release, None if d is None else job.release + d, None) for job in _unfinished(kernel)
-             if job.task is state]
+    jobs = [Job(rel, None if d is None else rel + d, fin, d is not None and fin - rel > d)
+            for rel, _s, fin, _b in state.stats.jobs]
+    jobs += [Job(job.release, None if d is None else job.release + d, None,
+                 d is not None and kernel.now - job.release > d)
+             for job in _unfinished(kernel) if job.task is state]
     return sorted(jobs, key=lambda j: (j.release, j.finish is None))
 
 

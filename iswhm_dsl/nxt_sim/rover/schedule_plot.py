@@ -17,6 +17,7 @@ from iswhm_dsl.nxt_sim.osek.trace import GanttRow, Window, first_miss, gantt_row
     schedule_window, task_jobs
 
 MISS = "#d62728"
+PALETTE = ("C0", "C1", "C2", "C4", "C5", "C6", "C7", "C8", "C9")  # no red: red is a deadline miss
 
 
 def pyplot():
@@ -99,7 +100,7 @@ def render_gantt(rows: list[GanttRow], window: Window, clock_hz: int, title: str
         fig, ax = plt.subplots(figsize=(11, 1.6 + 0.75 * len(rows)))
         any_preempt = any_miss = False
         for i, row in enumerate(rows):
-            colour = f"C{i % 10}"
+            colour = PALETTE[i % len(PALETTE)]
             ax.broken_barh([(a / per_ms, (b - a) / per_ms) for a, b in row.runs], (i - 0.3, 0.6),
                            facecolor=colour, edgecolor="black", linewidth=0.4)
             for a, b, who in row.preemptions:
@@ -131,8 +132,9 @@ def render_gantt(rows: list[GanttRow], window: Window, clock_hz: int, title: str
                 elif d > hi:
                     outside.append(d)
             if outside and row.relative_deadline / per_ms > span:  # else the pattern shows it
-                ax.text(hi - 0.005 * span, i - 0.36, f"next deadline {_ms(min(outside))} ms \u2192", fontsize=6.5,
-                        ha="right", va="center", color="dimgray")
+                ax.text(hi - 0.005 * span, i, f"next deadline {_ms(min(outside))} ms \u2192", fontsize=6.5,
+                        ha="right", va="center", color="dimgray",
+                        bbox={"facecolor": "white", "edgecolor": "none", "alpha": 0.8, "pad": 1})
             before = [j.release / per_ms for j in row.jobs if j.release / per_ms < lo
                       and (j.finish is None or j.finish / per_ms > lo)]  # a job still under way
             if before:
