@@ -60,8 +60,8 @@ def test_report_json(sim_dirs):
 
 def test_a_failing_scenario_exits_1_and_still_writes(tmp_path):
     text = (SCEN / "nominal.yaml").read_text().replace("culprit: none", "culprit: Health_FS") + \
-        "faults:\n  - {kind: battery_weak, onset_ms: 20000}\n"
-    (tmp_path / "wrong.yaml").write_text(text)  # expects a file-store fault that never comes
+        "faults:\n  - {kind: touch_spurious, onset_ms: 6000, duration_ms: 40}\n"
+    (tmp_path / "wrong.yaml").write_text(text)  # expects a file-store fault; a touch fault comes instead
     out = tmp_path / "out"
     assert main(["simulate", str(tmp_path / "wrong.yaml"), "-o", str(out)]) == 1
     assert all((out / f).exists() for f in FILES)
@@ -95,7 +95,7 @@ def test_demo_fails_when_a_scenario_fails(tmp_path, capsys):
     specs = tmp_path / "specs"
     (specs / "scenarios").mkdir(parents=True)
     bad = (SCEN / "nominal.yaml").read_text().replace("culprit: none", "culprit: Health_FS") + \
-        "faults:\n  - {kind: battery_weak, onset_ms: 20000}\n"
+        "faults:\n  - {kind: touch_spurious, onset_ms: 6000, duration_ms: 40}\n"
     (specs / "scenarios" / "wrong.yaml").write_text(bad)
     assert main(["demo", "--specs", str(specs)]) == 1
     assert "0/1 scenarios passed" in capsys.readouterr().out
