@@ -69,9 +69,12 @@ def telemetry_bits_of(model, option: int | None) -> int:
 
 def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAULT_EPS, floor: Fraction | None = None,
                     telemetry_bits: int = 8, bounds_search: int = DEFAULT_SEARCH, seed: int = 0,
-                    derivatives: str = "health", widest_safe: bool = False) -> Artifacts:
+                    derivatives: str = "health", widest_safe: bool = False, prior=None) -> Artifacts:
     """Compile, verify, bound and render (nothing is written). ``widest_safe``: a q target given without
-    its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit."""
+    its fractional bits (``q31``) gets the largest count whose ranges do not overflow this circuit.
+    ``prior``: the VerifyContext of a pipeline run in this process (``verify --tables``); its circuit compiled
+    from this very model, and the results of the checks it ran with the options this build verifies with,
+    are taken instead of compiling and checking again (``pipeline.reusable_results`` says when)."""
     from iswhm_dsl.ac import serialize
     from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.codegen import certificate, header, tables_c, telemetry
@@ -79,17 +82,22 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.verify.analysis import bounds
     from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
-    from iswhm_dsl.verify.pipeline import default_pipeline
+    from iswhm_dsl.verify.pipeline import default_pipeline, reusable_results
 
-    circuit_json = serialize.to_json(compile_model(model).circuit)
-    circuit = serialize.from_json(circuit_json, "<compiled>")
+    compiled = prior.compiled_circuit() if prior is not None and prior.model is model else None
+    if compiled is not None:
+        circuit_json, circuit = compiled           # this model's compiler output, round-tripped, validated
+    else:
+        circuit_json = serialize.to_json(compile_model(model).circuit)
+        circuit = serialize.from_json(circuit_json, "<compiled>")
     health = model.health_outputs()
     if widest_safe and target.parameterised:
         target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)
-    report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit))
+    report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit),
+                                    reuse=reusable_results(prior, model, spec_path, options))
     tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
                           tb.floor_raw if target.has_floor else 0, derivatives)
     meta = {"model": tables.model, "target": target.name,

@@ -115,7 +115,7 @@ class TablesCheck(Check):
         from iswhm_dsl.errors import IswhmError
 
         try:
-            art = rb.rebuild(ctx.model, ctx.spec_path, options)
+            art = rb.rebuild(ctx.model, ctx.spec_path, options, prior=ctx)
         except IswhmError as exc:
             return out + [self.finding("ISW703", f"{cert_path.name}: the recorded options do not build this spec: "
                                        f"{exc.diagnostics[0].message}", _at(cert_path), REGEN)]

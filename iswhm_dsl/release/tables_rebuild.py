@@ -141,13 +141,15 @@ def recorded_options(doc: dict) -> tuple[dict | None, list[tuple[str, str]]]:
             "seed": seed, "derivatives": deriv}, []
 
 
-def rebuild(model, spec_path: str, options: dict):
-    """The release ``iswhm tables`` builds from this spec with these options (in memory)."""
+def rebuild(model, spec_path: str, options: dict, prior=None):
+    """The release ``iswhm tables`` builds from this spec with these options (in memory); ``prior``: the
+    verify run's context, whose compiled circuit and finished checks are reused when they match
+    (build_artifacts)."""
     from iswhm_dsl.release.build import build_artifacts
 
     return build_artifacts(model, spec_path, options["target"], options["eps"], options["floor"],
                            options["telemetry_bits"], options["bounds_search"], options["seed"],
-                           options["derivatives"], widest_safe=False)
+                           options["derivatives"], widest_safe=False, prior=prior)
 
 
 def first_line(have: bytes, want: bytes) -> int:

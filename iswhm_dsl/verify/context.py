@@ -39,7 +39,9 @@ class VerifyContext:
         self._circuit_findings: list[Finding] = []
         self._valid: bool | None = None
         self._text: str | None = None
+        self._compiled_json: str | None = None
         self._node_line = None
+        self.results: list = []               # the CheckResults of the pipeline run so far (for reuse)
 
     # ---- model ---------------------------------------------------------------------------------
     @property
@@ -66,6 +68,13 @@ class VerifyContext:
             self._circuit_done = True
             self._circuit = self._load_circuit()
         return self._circuit
+
+    def compiled_circuit(self):
+        """(circuit JSON, circuit) when this context compiled the circuit from its model and it is usable, else
+        None: what a release build of the same model in this process can reuse instead of compiling again."""
+        if self._given is not None or self.options.circuit_path or self.circuit() is None:
+            return None
+        return (self._compiled_json, self._circuit) if self._compiled_json is not None else None
 
     def circuit_findings(self) -> list[Finding]:
         """Findings that made the circuit unusable (unreadable file, broken invariants, other model)."""
@@ -95,6 +104,7 @@ class VerifyContext:
             else:
                 text = serialize.to_json(_compile(self.model))
                 path = "<compiled>"
+                self._compiled_json = text
             circuit = serialize.from_json(text, path)
         except (OverflowError, ValueError, TypeError, KeyError, IndexError, RecursionError) as exc:
             # the reader (or compiler) should have raised CircuitError; report, never a traceback

@@ -98,10 +98,20 @@ class Pipeline:
     def names(self) -> list[str]:
         return [c.name for c in self.checks]
 
-    def run(self, ctx: VerifyContext, progress: Callable[[str], None] | None = None) -> Report:
-        results = []
+    def run(self, ctx: VerifyContext, progress: Callable[[str], None] | None = None,
+            reuse: dict | None = None) -> Report:
+        """Run the checks; ``reuse`` maps a check name to the :class:`CheckResult` of the same check run in this
+        process on the same model, circuit and options (see :func:`reusable_results`), taken instead of a rerun."""
+        results = ctx.results
+        results.clear()
         for check in self.checks:
             if not check.enabled(ctx.options):
+                continue
+            if reuse and check.name in reuse:
+                r = reuse[check.name]
+                ctx.facts[check.name] = dict(r.facts)
+                results.append(CheckResult(r.name, r.title, r.status, list(r.findings), r.seconds, r.reason,
+                                           r.rules, ctx.facts[check.name]))
                 continue
             t0 = time.perf_counter()
             reason = ""
@@ -123,8 +133,30 @@ class Pipeline:
             results.append(CheckResult(check.name, check.title, status, findings,
                                        time.perf_counter() - t0, reason, check.rules,
                                        ctx.facts.get(check.name, {})))
-        return Report(ctx.spec_path or (ctx.model.name if ctx.model else "?"), ctx.circuit_source, results,
+        return Report(ctx.spec_path or (ctx.model.name if ctx.model else "?"), ctx.circuit_source, list(results),
                       ctx.options.strict)
+
+
+# Checks whose result is a function of the model, the circuit compiled from it and these VerifyOptions fields
+# only (none of them reads ``extra`` or ``strict``; diagnosability reads the equivalence facts, which travel
+# with them). The bounds and tables checks read ``extra`` and are never reused.
+REUSABLE_CHECKS = ("model", "kinds", "structure", "equivalence", "diagnosability")
+REUSE_OPTIONS = ("circuit_path", "max_joint", "trials", "seed", "max_observable_joint")
+
+
+def reusable_results(prior: VerifyContext | None, model: Model, spec_path: str | None,
+                     options: VerifyOptions) -> dict:
+    """{check name: CheckResult} a pipeline run on ``model`` with ``options`` can take from ``prior``, the
+    context of a run in this process: only when it ran on the same Model object and spec path, compiled its
+    circuit from that model (no --circuit file, no circuit given), had no load diagnostics, and every option
+    in :data:`REUSE_OPTIONS` is equal; otherwise {} and every check runs again."""
+    if prior is None or prior.model is not model or model is None or prior.spec_path != spec_path:
+        return {}
+    if prior.load_diagnostics or prior.compiled_circuit() is None or options.circuit_path:
+        return {}
+    if any(getattr(prior.options, k) != getattr(options, k) for k in REUSE_OPTIONS):
+        return {}
+    return {r.name: r for r in prior.results if r.name in REUSABLE_CHECKS}
 
 
 def default_pipeline() -> Pipeline:
@@ -158,4 +190,5 @@ def verify(model: Model, options: VerifyOptions | None = None, spec_path: str | 
     return default_pipeline().run(ctx)
 
 
-__all__ = ["CHECKS", "CheckResult", "Pipeline", "Report", "default_pipeline", "load_spec", "verify"]
+__all__ = ["CHECKS", "REUSABLE_CHECKS", "REUSE_OPTIONS", "CheckResult", "Pipeline", "Report", "default_pipeline",
+           "load_spec", "reusable_results", "verify"]
