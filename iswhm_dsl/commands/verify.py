@@ -82,6 +82,7 @@ def run(args: argparse.Namespace) -> int:
     pipeline = default_pipeline()
     if args.tables:
         pipeline.add(TablesCheck())
+        pipeline.checks[-1].prefetch(ctx)     # z3 proves the recorded target's lemmas meanwhile
     report = pipeline.run(ctx)
     if args.junit:
         atomic_write(args.junit, junit.render(report, args.timings))

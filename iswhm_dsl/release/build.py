@@ -93,11 +93,14 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     health = model.health_outputs()
     if widest_safe and target.parameterised:
         target = bounds.widest_safe_target(circuit, target, bounds.served_of(health, derivatives))
+    from iswhm_dsl.release import prefetch
+
+    prefetch.start(target)                         # z3 proves the lemmas while the rest runs
     tb = bounds.analyse(circuit, target, health, eps, floor, derivatives)
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)
     report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit),
-                                    reuse=reusable_results(prior, model, spec_path, options))
+                                    progress=prefetch.wait, reuse=reusable_results(prior, model, spec_path, options))
     tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
                           tb.floor_raw if target.has_floor else 0, derivatives)
     meta = {"model": tables.model, "target": target.name,

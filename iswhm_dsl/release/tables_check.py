@@ -87,7 +87,31 @@ class TablesCheck(Check):
         return {"tables": getattr(args, "tables", None), "trust_key": getattr(args, "trust_key_loaded", None)}
 
     # ---- run -----------------------------------------------------------------------------------
+    def prefetch(self, ctx: VerifyContext) -> None:
+        """Start proving the z3 lemmas of the target DIR's one certificate records, while the checks before this
+        one run (prefetch.py); never raises: ``run`` reads and judges the certificate itself."""
+        from iswhm_dsl.release import prefetch, tables_rebuild as rb
+
+        try:
+            directory = self._directory(ctx)
+            certs = [p for p in directory.iterdir() if p.name.endswith(".cert.json") and not p.is_symlink()
+                     and p.is_file()]
+            cert, problem = rb.read_certificate(certs[0]) if len(certs) == 1 else (None, "")
+            options = rb.recorded_options(cert)[0] if cert is not None and not problem else None
+            if ctx.model is not None and options is not None:
+                prefetch.start(options["target"])
+        except Exception:             # noqa: BLE001 - only a head start
+            return
+
     def run(self, ctx: VerifyContext) -> list[Finding]:
+        from iswhm_dsl.release import prefetch
+
+        try:
+            return self._run(ctx)
+        finally:
+            prefetch.wait()
+
+    def _run(self, ctx: VerifyContext) -> list[Finding]:
         from iswhm_dsl.release import tables_rebuild as rb
 
         directory = self._directory(ctx)
