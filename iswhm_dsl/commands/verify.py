@@ -3,7 +3,8 @@ diagnosability, fixed-point bounds when asked for, and with ``--tables DIR`` the
 
 Exit status: 0 when every error-level check passed, 1 when a check failed (``--strict``: also on
 warnings), 2 for unusable input (spec that cannot be read or parsed, bad options). Reports
-(``--json``, ``--junit FILE``, ``--sarif FILE``) are written atomically.
+(``--json``, ``--junit FILE``, ``--sarif FILE``) are written atomically, on every outcome: when the
+spec cannot be used their one finding is that error, with its location.
 
 Checks add their own options here through ``Check.add_arguments``; their values reach them in
 ``VerifyOptions.extra``.
@@ -58,11 +59,10 @@ def _check_classes() -> tuple:
 
 
 def run(args: argparse.Namespace) -> int:
-    from iswhm_dsl.io import atomic_write
+    from iswhm_dsl.errors import IswhmError
     from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
     from iswhm_dsl.release.tables_check import TablesCheck
-    from iswhm_dsl.verify.pipeline import default_pipeline, load_spec
-    from iswhm_dsl.verify.outputs import json_report, junit, sarif, text
+    from iswhm_dsl.verify.pipeline import default_pipeline, load_spec, unusable_input_report
 
     extra: dict = {}
     for cls in _check_classes():
@@ -70,12 +70,34 @@ def run(args: argparse.Namespace) -> int:
     options = VerifyOptions(circuit_path=args.circuit, strict=args.strict, max_joint=args.max_joint,
                             trials=args.trials, seed=args.seed, max_observable_joint=args.max_observable_joint,
                             extra=extra)
-    model, refused = load_spec(args.spec)     # bad spec text -> IswhmError -> exit 2 in cli.main
-    ctx = VerifyContext(model, options, spec_path=args.spec, load_diagnostics=refused)
-    pipeline = default_pipeline()
-    if args.tables:
-        pipeline.add(TablesCheck())
-    report = pipeline.run(ctx)
+    progress = _progress(args)
+    try:
+        model, refused = load_spec(args.spec)
+        ctx = VerifyContext(model, options, spec_path=args.spec, load_diagnostics=refused)
+        pipeline = default_pipeline()
+        if args.tables:
+            pipeline.add(TablesCheck())
+        report = pipeline.run(ctx, progress=progress)
+    except IswhmError as exc:
+        # unusable input: still write every report CI asked for (the finding is the error), then exit 2
+        print(exc.format(), file=sys.stderr)
+        report = unusable_input_report(args.spec, exc, args.strict)
+    finally:
+        progress.done()
+    _write_reports(args, report)
+    return report.exit_status
+
+
+def _progress(args: argparse.Namespace):
+    from iswhm_dsl.commands.progress import Progress
+
+    return Progress("verify", quiet=args.quiet or args.json)
+
+
+def _write_reports(args: argparse.Namespace, report) -> None:
+    from iswhm_dsl.io import atomic_write
+    from iswhm_dsl.verify.outputs import json_report, junit, sarif, text
+
     if args.junit:
         atomic_write(args.junit, junit.render(report, args.timings))
     if args.sarif:
@@ -84,4 +106,3 @@ def run(args: argparse.Namespace) -> int:
         sys.stdout.write(json_report.render(report, args.timings))
     else:
         sys.stdout.write(text.render(report, args.timings, show_notes=not args.quiet))
-    return report.exit_status

@@ -15,7 +15,7 @@ adds the release's tables check, ISW7xx).
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Iterable
 
 from iswhm_dsl.model import Model
@@ -27,7 +27,7 @@ from iswhm_dsl.verify.checks.kinds import KindsCheck
 from iswhm_dsl.verify.checks.model import ModelCheck
 from iswhm_dsl.verify.checks.structure import StructureCheck
 from iswhm_dsl.verify.context import VerifyContext, VerifyOptions
-from iswhm_dsl.verify.findings import Finding, Rule, sort_key
+from iswhm_dsl.verify.findings import Finding, Location, Rule, sort_key
 
 CHECKS: tuple[type[Check], ...] = (ModelCheck, KindsCheck, StructureCheck, EquivalenceCheck, DiagnosabilityCheck,
                                    BoundsCheck)
@@ -58,6 +58,8 @@ class Report:
     circuit: str
     results: list[CheckResult]
     strict: bool = False
+    unusable_input: bool = False     # the spec (or an option) could not be used: exit status 2
+
 
     @property
     def findings(self) -> list[Finding]:
@@ -72,7 +74,17 @@ class Report:
 
     @property
     def exit_status(self) -> int:
+        if self.unusable_input:
+            return 2
         return 0 if self.passed else 1
+
+    def check_failed(self, r: CheckResult) -> bool:
+        """A check fails the run when one of its findings does (an error, or a warning under strict)."""
+        return r.status == "failed" or any(self.failing(f) for f in r.findings)
+
+    def strict_failures(self) -> int:
+        """Warnings that fail the run only because of ``strict``."""
+        return sum(1 for f in self.findings if self.strict and f.severity == "warning")
 
     def totals(self) -> dict:
         return {s: sum(r.count(s) for r in self.results) for s in ("error", "warning", "note")}
@@ -117,6 +129,7 @@ class Pipeline:
                     findings = list(check.run(ctx))
                 except SkipCheck as exc:
                     reason = str(exc)
+            findings = [_with_variable_span(f, ctx.model) for f in findings]
             findings.sort(key=sort_key)
             status = "skipped" if reason else ("failed" if any(f.severity == "error" for f in findings)
                                                else "passed")
@@ -125,6 +138,39 @@ class Pipeline:
                                        ctx.facts.get(check.name, {})))
         return Report(ctx.spec_path or (ctx.model.name if ctx.model else "?"), ctx.circuit_source, results,
                       ctx.options.strict)
+
+
+def _with_variable_span(f: Finding, model: Model | None) -> Finding:
+    """A finding about a variable (or one of its CPT rows) without a span points at its declaration."""
+    loc = f.location
+    if loc.span is not None or loc.variable is None or model is None or loc.variable not in model:
+        return f
+    var = model[loc.variable]
+    span = var.row_span(loc.row) if loc.row is not None else var.span
+    if span is None:
+        return f
+    return replace(f, location=replace(loc, span=span))
+
+
+def unusable_input_report(spec: str, exc, strict: bool = False) -> Report:
+    """The report of a run whose input could not be used (unreadable, unparsable or unelaborated spec,
+    a missing circuit file, ...): one failed ``load`` check whose findings are the error's diagnostics,
+    with their locations, and exit status 2 - so CI still gets its JUnit / SARIF / JSON files."""
+    from iswhm_dsl.errors import CODES, Span
+
+    findings, rules = [], {}
+    for d in exc.diagnostics:
+        span = d.span if d.span is not None else Span(spec)
+        findings.append(Finding(d.code, d.severity if d.severity in ("error", "warning", "note") else "error",
+                                "load", d.message, Location(span=span), d.hint))
+        rules.setdefault(d.code, Rule(d.code, "error", CODES.get(d.code, "unusable input"),
+                                      f"{CODES.get(d.code, 'unusable input')} (see docs/spec-format.md)"))
+    if not findings:
+        findings.append(Finding("E010", "error", "load", str(exc) or "unusable input", Location(span=Span(spec))))
+        rules["E010"] = Rule("E010", "error", CODES["E010"], CODES["E010"])
+    result = CheckResult("load", "Read, parse and elaborate the spec", "failed", findings, 0.0,
+                         rules=tuple(rules.values()))
+    return Report(spec, "<none: the spec could not be used>", [result], strict, unusable_input=True)
 
 
 def default_pipeline() -> Pipeline:
@@ -158,4 +204,5 @@ def verify(model: Model, options: VerifyOptions | None = None, spec_path: str | 
     return default_pipeline().run(ctx)
 
 
-__all__ = ["CHECKS", "CheckResult", "Pipeline", "Report", "default_pipeline", "load_spec", "verify"]
+__all__ = ["CHECKS", "CheckResult", "Pipeline", "Report", "default_pipeline", "load_spec", "unusable_input_report",
+           "verify"]

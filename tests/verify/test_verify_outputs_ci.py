@@ -88,7 +88,7 @@ def test_variable_findings_carry_the_variable_region(tmp_path, capsys):
     """The bounds check reports per health variable without a span: SARIF must still point at it."""
     spec = DEFECTS / "base.yaml"
     sarif = tmp_path / "v.sarif"
-    status = main(["verify", str(spec), "--bits", "q31", "--sarif", str(sarif)])
+    status = main(["verify", str(spec), "--bits", "q31@30", "--sarif", str(sarif)])
     capsys.readouterr()
     assert status in (0, 1)
     log = _validate_sarif(sarif)

@@ -20,9 +20,16 @@ def render(report: Report, timings: bool = False, show_notes: bool = True) -> st
                 continue
             lines.append("  " + f.format(report.spec))
     t = report.totals()
-    counts = {s: sum(1 for r in report.results if r.status == s) for s in ("passed", "failed", "skipped")}
-    verdict = "PASSED" if report.passed else "FAILED"
-    lines.append(f"{verdict}: {len(report.results)} checks ({counts['passed']} passed, {counts['failed']} failed, "
-                 f"{counts['skipped']} skipped); {t['error']} error(s), {t['warning']} warning(s), "
-                 f"{t['note']} note(s)" + (" [strict]" if report.strict else ""))
+    failed = sum(1 for r in report.results if r.status != "skipped" and report.check_failed(r))
+    skipped = sum(1 for r in report.results if r.status == "skipped")
+    passed = len(report.results) - failed - skipped
+    verdict = "PASSED" if report.passed and not report.unusable_input else "FAILED"
+    why = ""
+    if report.unusable_input:
+        why = "; the spec could not be used (exit 2)"
+    elif report.strict and report.strict_failures():
+        why = f"; --strict: {report.strict_failures()} warning(s) fail the run"
+    lines.append(f"{verdict}: {len(report.results)} checks ({passed} passed, {failed} failed, "
+                 f"{skipped} skipped); {t['error']} error(s), {t['warning']} warning(s), "
+                 f"{t['note']} note(s)" + (" [strict]" if report.strict else "") + why)
     return "\n".join(lines) + "\n"
