@@ -102,6 +102,7 @@ CODES: dict[str, str] = {
     "E004": "file is not valid UTF-8 text",
     "E005": "output could not be written",
     "E010": "bad command-line usage",
+    "E011": "a scenario or diagnosis case file given where a spec is expected",
     "E100": "YAML syntax error",
     "E101": "YAML resource limit exceeded (aliases, nesting, size)",
     "E102": "wrong type of value for a spec field",

@@ -7,6 +7,8 @@ atomically, and the same input gives byte-identical output.
 from __future__ import annotations
 
 import argparse
+import json
+import sys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -16,6 +18,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--format", choices=("json", "ace"), default="json", help="circuit file format")
     p.add_argument("--heuristic", default="auto", help="elimination heuristic (default: auto)")
     p.add_argument("--max-edges", type=int, default=50_000_000, help="refuse compiles predicted larger")
+    p.add_argument("--json", action="store_true", help="print the circuit's sizes and the files written as JSON")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=run)
 
 
@@ -30,8 +34,16 @@ def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.io import atomic_write
     from iswhm_dsl.loader import load
 
+    from iswhm_dsl.commands.progress import Progress
+
+    progress = Progress("compile", quiet=args.quiet or args.json)
     model = load(args.spec)
-    cm = compile_model(model, heuristic=args.heuristic, max_edges=args.max_edges)
+    if len(model) > 50:                   # large models take seconds: say what is going on
+        progress(f"compiling {len(model)} variables")
+    try:
+        cm = compile_model(model, heuristic=args.heuristic, max_edges=args.max_edges)
+    finally:
+        progress.done()
     if args.format == "json":
         atomic_write(args.output, serialize.to_json(cm.circuit))
         written = [args.output]
@@ -42,6 +54,11 @@ def run(args: argparse.Namespace) -> int:
         atomic_write(ac_path, ac_text)
         written = [ac_path, lmap_path]
     s = cm.stats()
+    if args.json:
+        doc = {"format": "iswhm-compile/1", "spec": args.spec, "written": written,
+               **{k: s[k] for k in ("nodes", "edges", "ops", "depth", "width")}}
+        sys.stdout.write(json.dumps(doc, indent=1, sort_keys=True, default=str) + "\n")
+        return 0
     print(f"{args.spec}: {s['nodes']} nodes, {s['edges']} edges, {s['ops']} ops, depth {s['depth']}, "
           f"width {s['width']} -> {', '.join(written)}")
     return 0

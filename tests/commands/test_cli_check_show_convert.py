@@ -86,19 +86,19 @@ def test_check_prints_warnings_and_still_succeeds(capsys, files):
     assert out.startswith(f"ok {files['rounded.yaml']}: 1 variables")
 
 
-def test_check_invariant_violation_exits_1_and_locates_the_row(capsys, files):
+def test_check_invariant_violation_exits_2_and_locates_the_row(capsys, files):
     status, out, err = run(capsys, "check", files["bad_sum.yaml"])
-    assert status == 1
+    assert status == 2              # bad input is 2 in every command; 1 is a failed verification
     assert re.search(rf"{re.escape(str(files['bad_sum.yaml']))}:5:\d+: error\[E206\]", err)
     assert out.startswith(f"invalid {files['bad_sum.yaml']}: 1 error")
 
 
-def test_check_invalid_bif_is_also_exit_1(capsys, tmp_path):
+def test_check_invalid_bif_is_also_exit_2(capsys, tmp_path):
     path = tmp_path / "bad.bif"
     path.write_text("network x {\n}\nvariable A {\n  type discrete [ 2 ] { a, b };\n}\n"
                     "probability ( A ) {\n  table 0.5, 0.4;\n}\n")
     status, _, err = run(capsys, "check", path)
-    assert status == 1 and "error[E206]" in err
+    assert status == 2 and "error[E206]" in err
 
 
 @pytest.mark.parametrize("name, code", [("syntax.yaml", "E100"), ("missing.yaml", "E001"),
@@ -114,7 +114,8 @@ def test_check_unreadable_input_exits_2(capsys, files, tmp_path, name, code):
 
 
 def test_check_status_is_the_worst_of_all_files(capsys, files, tmp_path):
-    assert run(capsys, "check", files["valid.yaml"], files["bad_sum.yaml"])[0] == 1
+    assert run(capsys, "check", files["valid.yaml"], files["valid.yaml"])[0] == 0
+    assert run(capsys, "check", files["valid.yaml"], files["bad_sum.yaml"])[0] == 2
     status, out, _ = run(capsys, "check", files["bad_sum.yaml"], tmp_path / "missing.yaml", files["valid.yaml"])
     assert status == 2
     assert [line.split()[0] for line in out.splitlines()] == ["invalid", "error", "ok"]

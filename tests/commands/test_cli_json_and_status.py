@@ -69,7 +69,7 @@ def test_check_json_lists_every_file(tmp_path, capsys):
     assert doc["format"] == "iswhm-check/1" and doc["exit_status"] == 2
     ok, broken = doc["files"]
     assert ok["path"] == str(ROVER) and ok["status"] == "ok" and ok["variables"] == len(load(ROVER))
-    assert broken["status"] == "error" and broken["diagnostics"][0]["code"] == "E202"
+    assert broken["status"] == "invalid" and broken["diagnostics"][0]["code"] == "E202"
     assert broken["diagnostics"][0]["line"] == 5
 
 
@@ -78,7 +78,7 @@ def test_show_json_matches_the_model(capsys):
     assert status == 0
     doc = json.loads(out)
     model = load(FILESYSTEM)
-    assert [v["name"] for v in doc["variables"]] == model.names()
+    assert [v["name"] for v in doc["variables"]] == model.names
     for entry, var in zip(doc["variables"], model.variables):
         assert entry["states"] == list(var.states) and entry["parents"] == list(var.parents)
         assert entry["kind"] == var.kind.name
