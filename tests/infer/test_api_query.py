@@ -35,7 +35,7 @@ def _compare(model, cm, ev, backend="numpy"):
     for v, var in enumerate(model.variables):
         for s, state in enumerate(var.states):
             assert abs(r.posteriors[var.name][state] - float(post[v][s])) <= 1e-12
-            assert abs(r.retracted[var.name][state] - float(retr[v][s])) <= 1e-12
+            assert abs(r.retracted_joint[var.name][state] - float(retr[v][s])) <= 1e-12
     return r
 
 
