@@ -104,6 +104,25 @@ class Model:
     def __len__(self) -> int:
         return len(self.variables)
 
+    def __repr__(self) -> str:
+        kinds: dict[str, int] = {}
+        for v in self.variables:
+            key = v.kind.name if v.kind is not None else "untyped"
+            kinds[key] = kinds.get(key, 0) + 1
+        by_kind = ", ".join(f"{n} {k}" for k, n in kinds.items())
+        where = f" from {self.source}" if self.source else ""
+        return f"<Model {self.name!r}: {len(self.variables)} variables ({by_kind}){where}>"
+
+    def _repr_html_(self) -> str:
+        """A table for notebooks: name, kind, states, parents."""
+        from html import escape
+
+        rows = "".join(f"<tr><td>{escape(v.name)}</td><td>{v.kind.name if v.kind else ''}</td>"
+                       f"<td>{escape(', '.join(v.states))}</td><td>{escape(', '.join(v.parents))}</td></tr>"
+                       for v in self.variables)
+        return (f"<table><caption>{escape(self.name)}: {len(self.variables)} variables</caption>"
+                f"<tr><th>variable</th><th>kind</th><th>states</th><th>parents</th></tr>{rows}</table>")
+
     @property
     def names(self) -> list[str]:
         return [v.name for v in self.variables]

@@ -27,16 +27,42 @@ from iswhm_dsl.model import Model
 BACKENDS = ("auto", "numpy", "c")
 
 
-@dataclass(frozen=True)
+def _normalised(joint: Mapping[str, float]) -> dict[str, float]:
+    total = sum(joint.values())
+    return {s: (p / total if total > 0 else float("nan")) for s, p in joint.items()}
+
+
+def _html_table(rows: list[tuple[str, str]], head: tuple[str, str]) -> str:
+    from html import escape
+
+    cells = "".join(f"<tr><td>{escape(a)}</td><td>{escape(b)}</td></tr>" for a, b in rows)
+    return f"<table><tr><th>{head[0]}</th><th>{head[1]}</th></tr>{cells}</table>"
+
+
+def _dist_text(dist: Mapping[str, float]) -> str:
+    return ", ".join(f"{s}: {p:.4f}" for s, p in dist.items())
+
+
+@dataclass(frozen=True, repr=False)
 class QueryResult:
-    """P(e), every variable's posterior and retracted marginal, and the MPE when asked for."""
+    """P(e), every variable's posterior and retracted posterior, and the MPE when asked for.
+
+    ``retracted[var]`` is P(x | e - X), the posterior of ``var`` as if it were not observed (what
+    ``iswhm query`` prints as "without it"; sensor validation compares it with the reading);
+    ``retracted_joint[var]`` is the unnormalised P(x, e - X) = df/dlambda_x the circuit computes.
+    """
 
     evidence_probability: float
     posteriors: dict[str, dict[str, float]]
-    retracted: dict[str, dict[str, float]]
+    retracted_joint: dict[str, dict[str, float]]
     mpe: dict | None = None
     evidence: dict[str, str] = field(default_factory=dict)
     backend: str = ""
+
+    @property
+    def retracted(self) -> dict[str, dict[str, float]]:
+        """P(x | e - X) of every variable (normalised, as the CLI prints it)."""
+        return {v: _normalised(j) for v, j in self.retracted_joint.items()}
 
     def to_json_dict(self) -> dict:
         """The CLI's ``--json`` document: evidence_probability, posteriors, mpe (in model order)."""
@@ -44,13 +70,21 @@ class QueryResult:
                 "mpe": self.mpe}
 
     def retracted_posterior(self, var: str) -> dict[str, float]:
-        """P(x | e - X): the posterior of ``var`` as if it were not observed (sensor validation)."""
-        r = self.retracted[var]
-        total = sum(r.values())
-        return {s: (p / total if total > 0 else float("nan")) for s, p in r.items()}
+        """P(x | e - X) of one variable (the same as ``retracted[var]``)."""
+        return _normalised(self.retracted_joint[var])
+
+    def __repr__(self) -> str:
+        ev = ", ".join(f"{k}={v!r}" for k, v in self.evidence.items())
+        return (f"<QueryResult P(e)={self.evidence_probability:.6g} evidence {{{ev}}}: "
+                f"{len(self.posteriors)} posteriors" + (f", MPE {self.mpe['states']}" if self.mpe else "") + ">")
+
+    def _repr_html_(self) -> str:
+        rows = [(var, _dist_text(dist) + (" (observed)" if var in self.evidence else ""))
+                for var, dist in self.posteriors.items()]
+        return _html_table(rows, ("variable", f"P(x | e), P(e) = {self.evidence_probability:.6g}"))
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class BatchResult:
     """Results of N cases as arrays: one row per case, one column per (variable, state) in model order."""
 
@@ -59,11 +93,14 @@ class BatchResult:
     col_offsets: np.ndarray
     evidence_probability: np.ndarray        # (N,)
     posterior: np.ndarray                   # (N, columns); NaN rows where P(e) = 0
-    retracted: np.ndarray                   # (N, columns): df/dlambda = P(x, e - X)
+    retracted_joint: np.ndarray             # (N, columns): df/dlambda = P(x, e - X)
     observed: np.ndarray                    # (N, n_vars) state indices, -1 = unobserved
 
     def __len__(self) -> int:
         return int(self.evidence_probability.shape[0])
+
+    def __repr__(self) -> str:
+        return f"<BatchResult {len(self)} cases x {len(self.var_names)} variables>"
 
     def _var(self, var: str) -> slice:
         v = self.var_names.index(var)
@@ -74,7 +111,11 @@ class BatchResult:
         return self.posterior[:, self._var(var)]
 
     def retracted_of(self, var: str) -> np.ndarray:
-        return self.retracted[:, self._var(var)]
+        """(N, card) retracted posteriors P(x | e - X) of ``var`` (normalised; NaN where P(e - X) = 0)."""
+        joint = self.retracted_joint[:, self._var(var)]
+        total = joint.sum(axis=1, keepdims=True)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(total > 0, joint / np.where(total > 0, total, 1.0), np.nan)
 
     def result(self, k: int) -> QueryResult:
         """Case ``k`` as a :class:`QueryResult` (dicts, like :meth:`CompiledModel.query`)."""
@@ -82,7 +123,7 @@ class BatchResult:
         for v, (name, states) in enumerate(zip(self.var_names, self.var_states)):
             lo = int(self.col_offsets[v])
             post[name] = {s: float(self.posterior[k, lo + j]) for j, s in enumerate(states)}
-            retr[name] = {s: float(self.retracted[k, lo + j]) for j, s in enumerate(states)}
+            retr[name] = {s: float(self.retracted_joint[k, lo + j]) for j, s in enumerate(states)}
             if self.observed[k, v] >= 0:
                 ev[name] = states[int(self.observed[k, v])]
         return QueryResult(float(self.evidence_probability[k]), post, retr, None, ev, "batch")
@@ -111,6 +152,14 @@ class CompiledModel:
         self._kernel_errors: dict[int, str] = {}
         self._mpe_circuit = None
         self._mpe_plan = None
+
+    def __repr__(self) -> str:
+        s = self.circuit.stats()
+        return (f"<CompiledModel {self.model.name!r}: {len(self.model)} variables, {s['nodes']} nodes, "
+                f"{s['edges']} edges, width {s['width']}>")
+
+    def _repr_html_(self) -> str:
+        return self.model._repr_html_()
 
     # ---- evaluation machinery (built on first use) ----------------------------------------------
     @cached_property
