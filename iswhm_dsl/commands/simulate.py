@@ -10,6 +10,7 @@ observations). Exit status 0 when the scenario's expected diagnosis holds, 1 whe
 from __future__ import annotations
 
 import argparse
+import sys
 
 TARGETS = ("bfp32", "q31", "q15", "float32")
 
@@ -21,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", default="bfp32", choices=TARGETS,
                    help="arithmetic of the ISWHM task's bit-exact emulation (default bfp32)")
     p.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    p.add_argument("--json", action="store_true", help="print report.json on stdout instead of the summary line")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.set_defaults(func=run)
 
 
@@ -33,13 +36,23 @@ def run(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     t0 = time.perf_counter()
-    result = simulate(scenario, args.seed, args.target)
+    from iswhm_dsl.commands.progress import Progress
+
+    progress = Progress("simulate", quiet=args.quiet or args.json)
+    progress(f"flying {scenario.name}")
+    try:
+        result = simulate(scenario, args.seed, args.target)
+    finally:
+        progress.done()
     wall = time.perf_counter() - t0
     files = {"trace.csv": outputs.trace_csv(result), "trace.png": outputs.trace_png(result),
              "schedule.png": outputs.schedule_png(result), "report.json": outputs.run_report_json(result, wall)}
     out = args.output or f"sim-{scenario.name}"
     atomic_write_dir(out, files)
     o = result.outcome
+    if args.json:
+        sys.stdout.write(files["report.json"])
+        return 0 if o.passed else 1
     verdict = "PASS" if o.passed else "FAIL"
     detail = f"detected {o.culprit} after {o.latency_ms:g} ms" if o.latency_ms is not None else (
         f"expected {o.culprit}, not detected" if o.culprit else "no fault expected")

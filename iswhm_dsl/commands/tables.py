@@ -48,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--derivatives", choices=("health", "all"), default="health",
                    help="whose derivatives the downward pass computes: the health variables' (posteriors; "
                    "default) or every variable's (also retracted marginals of observed sensors)")
+    p.add_argument("--json", action="store_true", help="print the outcome as one iswhm-tables/1 JSON document")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     p.add_argument("--report", action="store_true",
                    help="also print sizes, the ARM7TDMI build (arm-none-eabi-gcc) and the cycle estimate (qemu-arm)")
     p.set_defaults(func=run)
@@ -78,9 +80,14 @@ def run(args: argparse.Namespace) -> int:
     model = load(args.spec)
     target = resolve_target(args.target, args.bits)
     widest = target.parameterised and "@" not in args.target and args.bits is None
-    art = build_artifacts(model, args.spec, target, args.target_error, args.floor,
-                          telemetry_bits_of(model, args.telemetry_bits), args.bounds_search, args.seed,
-                          args.derivatives, widest_safe=widest)
+    from iswhm_dsl.commands.machine import progress_for, tables_json
+
+    with progress_for("tables", args, "compile, bounds, verify, tables, C, certificate"):
+        art = build_artifacts(model, args.spec, target, args.target_error, args.floor,
+                              telemetry_bits_of(model, args.telemetry_bits), args.bounds_search, args.seed,
+                              args.derivatives, widest_safe=widest)
+    if args.json:
+        return tables_json(args, art)
     if art.tables.target.name != target.name:
         print(f"note: {target.name} overflows this circuit; using {art.tables.target.name}, the most fractional bits "
               f"that do not (--target {target.name}@{target.frac_bits} insists)")
