@@ -11,12 +11,12 @@ import argparse
 import sys
 
 from iswhm_dsl import __version__
-from iswhm_dsl.commands import (campaign, check, compile, convert, demo, model_campaign, query, replay, schedule, show,
-                                simulate, stats, tables, testcases, verify)
+from iswhm_dsl.commands import (campaign, check, compile, convert, demo, init, model_campaign, query, replay, schedule,
+                                show, simulate, stats, tables, testcases, verify)
 from iswhm_dsl.errors import IswhmError
 
 COMMANDS = (demo, check, show, convert, compile, query, stats, verify, tables, simulate, schedule, campaign,
-            replay, testcases, model_campaign)
+            replay, testcases, model_campaign, init)
 
 
 def build_parser() -> argparse.ArgumentParser:
