@@ -117,3 +117,25 @@ def test_check_on_a_scenario_or_case_says_what_it_is(capsys, path):
     assert status == 2
     assert "error[E011]" in err and "unknown key" not in err
     assert "simulate" in err or "iswhm test" in err
+
+
+def test_iswhm_hints_use_iswhm_syntax(tmp_path, capsys):
+    (tmp_path / "lib.iswhm").write_text("iswhm 1\nmodule motor(side = null) {\n"
+                                        "    variable health : HEALTH { ok, bad } prior [0.9, 0.1]\n}\n")
+    top = tmp_path / "top.iswhm"
+    top.write_text('iswhm 1\nmodel top\nimport "lib.iswhm" as lib\ninstance L = lib.motor()\n')
+    status, _, err = run(capsys, "check", top)
+    assert status == 2 and "error[E151]" in err
+    assert "args:" not in err and "(side = ...)" in err
+
+
+def test_index_outside_count_says_add_count(tmp_path, capsys):
+    (tmp_path / "lib.yaml").write_text(
+        "iswhm: 1\nmodules:\n  m:\n    variables:\n"
+        "      h: {kind: HEALTH, states: [ok, bad], prior: [0.9, 0.1]}\n"
+        "      s: {kind: SENSOR, states: [lo, hi], parents: [h], description: \"unit ${index}\",\n"
+        "          cpt: {ok: [0.9, 0.1], bad: [0.2, 0.8]}}\n")
+    top = tmp_path / "top.yaml"
+    top.write_text("iswhm: 1\nmodel: top\nimport:\n  lib: lib.yaml\ninstances:\n  a:\n    module: lib.m\n")
+    status, _, err = run(capsys, "check", top)
+    assert status == 2 and "error[E154]" in err and "count" in err and "params" not in err

@@ -35,7 +35,7 @@ def arguments(body: DMap, node: DMap, what: str, mod_ref: str, key_span: Span) -
             values[p] = args.items[p]
         elif isinstance(default, DScalar) and default.is_null:
             raise SpecError.at("E151", f"{what} of module {mod_ref!r} is missing the argument {p!r}",
-                               key_span, f"add args: {{{p}: ...}}")
+                               key_span, f"add ({p} = ...) after the module name" if key_span.path.endswith(".iswhm") else f"add args: {{{p}: ...}}")
         else:
             values[p] = default
     return values
@@ -108,7 +108,7 @@ def substitute(node: DNode, env: dict[str, DNode], module: str) -> DNode:
     def text_of(name: str, span: Span) -> str:
         if name not in env:
             raise SpecError.at("E154", f"unknown parameter ${{{name}}} in module {module!r}", span,
-                               did_you_mean(name, env) or "declare it under 'params:'")
+                               did_you_mean(name, env) or ("${index} is defined only in instances with 'count: N': add count to the instance that uses this module" if name == "index" else "declare it under 'params:'"))
         value = env[name]
         if not isinstance(value, DScalar):
             raise SpecError.at("E102", f"argument {name!r} is {describe(value)}; it can only replace a whole "
