@@ -18,6 +18,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("input", metavar="IN", help="model file in any readable format")
     p.add_argument("-o", "--output", metavar="OUT", required=True, help="file to write")
+    p.add_argument("--json", action="store_true", help="print what was written and what OUT's format drops as JSON")
     p.set_defaults(func=run)
 
 
@@ -42,8 +43,16 @@ def run(args: argparse.Namespace) -> int:
     for diag in model.warnings:
         print(diag.format(), file=sys.stderr)
     losses = getattr(sys.modules.get(write.__module__), "losses", None)  # what OUT's format drops
-    for diag in losses(model) if losses else ():
+    dropped = list(losses(model)) if losses else []
+    for diag in dropped:
         print(diag.format(), file=sys.stderr)
     atomic_write(args.output, encode(args.output, write(model)))
+    if args.json:
+        import json
+
+        doc = {"format": "iswhm-convert/1", "input": args.input, "output": args.output, "variables": len(model),
+               "warnings": [d.format() for d in model.warnings], "losses": [d.format() for d in dropped]}
+        sys.stdout.write(json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
+        return 0
     print(f"wrote {args.output}: {len(model)} variables")
     return 0

@@ -139,3 +139,11 @@ def test_index_outside_count_says_add_count(tmp_path, capsys):
     top.write_text("iswhm: 1\nmodel: top\nimport:\n  lib: lib.yaml\ninstances:\n  a:\n    module: lib.m\n")
     status, _, err = run(capsys, "check", top)
     assert status == 2 and "error[E154]" in err and "count" in err and "params" not in err
+
+
+def test_convert_json_names_the_output_and_its_losses(tmp_path, capsys):
+    target = tmp_path / "rover.bif"
+    status, out, _ = run(capsys, "convert", ROVER, "-o", target, "--json")
+    doc = json.loads(out)
+    assert status == 0 and doc["output"] == str(target) and target.exists()
+    assert doc["variables"] == len(load(target)) == len(load(ROVER))
