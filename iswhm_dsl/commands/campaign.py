@@ -35,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="a fault counts as detected within K ISWHM periods of its onset (default 2)")
     p.add_argument("--target", default="bfp32", choices=TARGETS,
                    help="arithmetic of the ISWHM task's emulation (default bfp32)")
+    p.add_argument("--quiet", action="store_true", help="no progress line on stderr (also off a terminal)")
     p.add_argument("--json", action="store_true", help="print the report as JSON")
     p.add_argument("-o", "--output", default=None, metavar="FILE", help="write the JSON report to FILE")
     p.add_argument("--per-run", action="store_true", help="include every run's draw and diagnosis in the JSON")
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     if args.output:
         check_writable(args.output)
     plan = plan_campaign(args.seed, args.base, parse_mix(args.mix), noise, args.target, args.horizon_periods)
-    progress = Progress(args.runs, enabled=True if args.progress else None)
+    progress = Progress(args.runs, enabled=False if args.quiet else (True if args.progress else None))
     try:
         result = run_campaign(plan, args.runs, args.jobs, args.dask, progress, args.per_run)
     except KeyboardInterrupt:

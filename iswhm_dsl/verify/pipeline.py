@@ -164,7 +164,7 @@ def unusable_input_report(spec: str, exc, strict: bool = False) -> Report:
         findings.append(Finding(d.code, d.severity if d.severity in ("error", "warning", "note") else "error",
                                 "load", d.message, Location(span=span), d.hint))
         rules.setdefault(d.code, Rule(d.code, "error", CODES.get(d.code, "unusable input"),
-                                      f"{CODES.get(d.code, 'unusable input')} (see docs/spec-format.md)"))
+                                      f"{CODES.get(d.code, 'unusable input')} (an input error)"))
     if not findings:
         findings.append(Finding("E010", "error", "load", str(exc) or "unusable input", Location(span=Span(spec))))
         rules["E010"] = Rule("E010", "error", CODES["E010"], CODES["E010"])

@@ -53,3 +53,11 @@ def test_simulate_json_is_the_report(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert status in (0, 1)
     assert json.loads(printed) == json.loads((out / "report.json").read_text())
+
+
+@pytest.mark.parametrize("quiet", [False, True])
+def test_campaign_quiet_silences_even_a_forced_progress_line(capsys, quiet):
+    argv = ["campaign", "--runs", "1", "--seed", "0", "--progress", "--json", "--target", "q31"]
+    main(argv + (["--quiet"] if quiet else []))
+    err = capsys.readouterr().err
+    assert ("campaign: 1/1 runs" in err) is (not quiet)

@@ -54,6 +54,11 @@ def _location(f: Finding, spec: str) -> dict:
     return out
 
 
+def _doc_of(code: str) -> str:
+    """Verifier rules are documented in docs/verify.md; input errors (E0xx-E7xx) in docs/spec-format.md."""
+    return f"docs/verify.md#{code.lower()}" if code.startswith("ISW") else "docs/spec-format.md#error-codes"
+
+
 def to_dict(report: Report) -> dict:
     rules, index = [], {}
     for r in report.results:
@@ -64,7 +69,7 @@ def to_dict(report: Report) -> dict:
             rules.append({"id": rule.code, "name": rule.title,
                           "shortDescription": {"text": rule.title},
                           "fullDescription": {"text": rule.help},
-                          "help": {"text": f"{rule.help} See docs/verify.md#{rule.code.lower()}."},
+                          "help": {"text": f"{rule.help} See {_doc_of(rule.code)}."},
                           "defaultConfiguration": {"level": rule.severity},
                           "properties": {"check": r.name}})
     results = []
