@@ -20,6 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--target", default="bfp32", choices=("bfp32", "q31", "q15", "float32"),
                    help="arithmetic of the ISWHM task's emulation (default bfp32)")
     p.add_argument("--no-scenarios", action="store_true", help="only validate the specs")
+    p.add_argument("--json", action="store_true", help="print one iswhm-demo/1 JSON document (specs, scenarios, cases)")
     p.set_defaults(func=run)
 
 
@@ -65,6 +66,22 @@ def summary(model) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if not getattr(args, "json", False):
+        return _run(args, {})
+    import contextlib
+    import io
+    import json
+    import sys
+
+    doc: dict = {"format": "iswhm-demo/1", "specs": [], "scenarios": []}
+    with contextlib.redirect_stdout(io.StringIO()):      # the human text is not part of the JSON
+        status = _run(args, doc)
+    doc["exit_status"] = status
+    sys.stdout.write(json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
+    return status
+
+
+def _run(args: argparse.Namespace, doc: dict) -> int:
     from iswhm_dsl.errors import IswhmError
     from iswhm_dsl.loader import load
 
@@ -76,16 +93,21 @@ def run(args: argparse.Namespace) -> int:
         except IswhmError as exc:
             failures += 1
             print(exc.format())
+            doc.setdefault("specs", []).append({"path": str(path), "ok": False, "error": exc.format()})
             continue
         for w in model.warnings:
             print(w.format())
         print(f"ok  {path}: {model.name}: {summary(model)}")
+        doc.setdefault("specs", []).append({"path": str(path), "ok": True, "model": model.name,
+                                            "variables": len(model)})
     if not args.no_scenarios and (root / "scenarios").is_dir():
-        failures += run_scenarios(root / "scenarios", args.target)
+        failures += run_scenarios(root / "scenarios", args.target, doc.setdefault("scenarios", []))
     if not args.no_scenarios:
         from iswhm_dsl.commands.testcases import run_example_cases
 
-        failures += run_example_cases(root)
+        failed_cases = run_example_cases(root)
+        doc["cases_passed"] = not failed_cases
+        failures += failed_cases
     return 1 if failures else 0
 
 
@@ -99,7 +121,7 @@ def scorecard_rows(outcomes) -> list[list[str]]:
     return rows
 
 
-def run_scenarios(directory: Path, target: str) -> int:
+def run_scenarios(directory: Path, target: str, collect: list | None = None) -> int:
     """Run every scenario spec of ``directory``; print the scorecard; return the number failed."""
     import time
 
@@ -118,6 +140,10 @@ def run_scenarios(directory: Path, target: str) -> int:
     for scenario in scenarios:
         outcomes.append(run_scenario(scenario, target=target))
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    if collect is not None:
+        collect.extend({"scenario": o.scenario, "expected": o.culprit, "diagnosed": list(o.diagnosed),
+                        "latency_ms": o.latency_ms, "false_alarms": [[n, t] for n, t, _ in o.false_alarms],
+                        "passed": bool(o.passed)} for o in outcomes)
     rows = scorecard_rows(outcomes)
     widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
     print()

@@ -147,3 +147,15 @@ def test_convert_json_names_the_output_and_its_losses(tmp_path, capsys):
     doc = json.loads(out)
     assert status == 0 and doc["output"] == str(target) and target.exists()
     assert doc["variables"] == len(load(target)) == len(load(ROVER))
+
+
+def test_demo_json_lists_every_bundled_spec(capsys):
+    from iswhm_dsl.commands.demo import find_specs_dir, model_specs
+
+    status, out, _ = run(capsys, "demo", "--no-scenarios", "--json")
+    doc = json.loads(out)
+    assert status == 0 == doc["exit_status"] and doc["format"] == "iswhm-demo/1"
+    paths = model_specs(find_specs_dir(None))
+    assert [s["path"] for s in doc["specs"]] == [str(p) for p in paths]
+    for entry, path in zip(doc["specs"], paths):
+        assert entry["ok"] and entry["variables"] == len(load(path))
