@@ -156,7 +156,7 @@ def confusion_rows(report: dict) -> list[list[str]]:
 
 
 def human(report: dict) -> str:
-    from iswhm_dsl.targets.base import get_target
+    from iswhm_dsl.targets.registry import get_target
 
     draw, base = report["draw"], report["base"]
     total = sum(draw["mix"].values())

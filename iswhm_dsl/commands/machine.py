@@ -20,21 +20,28 @@ def progress_for(name: str, args: argparse.Namespace, step: str):
         progress.done()
 
 
-def tables_json(args: argparse.Namespace, art) -> int:
-    """``iswhm tables --json``: write the files when verification and bounds pass, print the outcome."""
+def tables_json(args: argparse.Namespace, art, key=None) -> int:
+    """``iswhm tables --json``: write the files (and the certificate's signature with --sign-key) when
+    verification and bounds pass, print the outcome."""
     from iswhm_dsl.io import atomic_write_dir
 
     t, s = art.tables, art.tables.sizes()
     ok = bool(art.report.passed) and art.bounds_ok
+    files = dict(art.files)
+    if ok and key is not None:
+        from iswhm_dsl.release.signing import SUFFIX, sign
+
+        cert = f"{t.model}.cert.json"
+        files[cert + SUFFIX] = sign(key, files[cert].encode("utf-8"))
     if ok:
-        atomic_write_dir(args.output, art.files)
+        atomic_write_dir(args.output, files)
     worst = max((float(x.bound) for x in art.bounds.slots), default=0.0)
     doc = {"format": "iswhm-tables/1", "spec": args.spec, "model": t.model, "target": t.target.name,
            "verification_passed": bool(art.report.passed), "bounds_ok": art.bounds_ok,
            "worst_bound": worst, "target_error": None if art.eps is None else float(art.eps),
            "ram_bytes": s["ram_total"], "flash_bytes": s["flash_total"],
            "failing_findings": [f.to_dict() for f in art.report.findings if art.report.failing(f)],
-           "written": sorted(art.files) if ok else [], "output": args.output if ok else None,
+           "written": sorted(files) if ok else [], "output": args.output if ok else None,
            "exit_status": 0 if ok else 1}
     sys.stdout.write(json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False) + "\n")
     return doc["exit_status"]

@@ -1,4 +1,4 @@
-"""Bit-exact Python emulation of the generated C evaluator for every target (contracts/fixedpoint.md).
+"""Bit-exact Python emulation of the generated C evaluator for every target (docs/fixed-point.md).
 
 API (small on purpose; the C-vs-Python tests of the table generator call it):
 
@@ -22,13 +22,13 @@ API (small on purpose; the C-vs-Python tests of the table generator call it):
 Raw scalars are those of :mod:`iswhm_dsl.targets.base` (ints, numpy.float32, (m, e) tuples);
 ``target.to_fraction`` / ``target.posterior_to_fraction`` give their exact values.
 
-The sequence is the contract's: upward left folds in stored topological order; downward d[root] =
+The sequence is the contract's: upward left folds (:func:`upward_fold`) in stored topological order; downward d[root] =
 ONE, then for i = n-1..0 ADD children get ``d[c] = add(d[c], d[i])`` and MUL children
 ``d[cj] = add(d[cj], mul(d[i], other_j))`` with ``other_j`` from left-fold prefixes and right-fold
 suffixes. Skipping nodes whose d is zero changes nothing: add(x, 0) = x and mul(0, y) = 0 exactly in
 every target.
 
-Pruned downward pass (contracts/fixedpoint.md, Amendments): ``served`` lists the variables whose
+Pruned downward pass (docs/fixed-point.md, the operation sequence): ``served`` lists the variables whose
 derivatives (posteriors, retracted marginals) the build serves (``None``: every variable). Only nodes
 on a path to a served indicator (:func:`derivative_needs`) are visited, and a MUL node forms
 ``other_j`` (and its prefixes/suffixes only as far as needed) for the children that need it. Every
@@ -74,8 +74,9 @@ def derivative_needs(circuit: Circuit, served=None) -> list[bool]:
     return need
 
 
-class Plan:
-    """Plain lists of the circuit, read once (``served``: see :func:`derivative_needs`)."""
+class FlatCircuit:
+    """The circuit as plain lists, read once: children, parameters in the target's raw format, slots and
+    derivative needs (``served``: see :func:`derivative_needs`)."""
 
     def __init__(self, circuit: Circuit, target: Target, served=None):
         if np.any(circuit.op > _MUL):
@@ -97,6 +98,17 @@ class Plan:
                          else [] for i in range(self.n)]
 
 
+def upward_fold(kids, value, op):
+    """The upward value of an inner node as the C evaluator computes it, the one order every walk that must
+    match it follows (emulation, bounds, lookups, exact references): the left fold
+    op(..op(op(value(c_0), value(c_1)), value(c_2)).., value(c_k-1)) over its children in their stored order.
+    ``op`` is the node's operation on whatever the walk carries (raw words, ranges, error terms, polynomials)."""
+    acc = value(kids[0])
+    for c in kids[1:]:
+        acc = op(acc, value(c))
+    return acc
+
+
 def mul_others(kids: list, pos: list, v: list, mul) -> list:
     """other_j for the positions ``pos`` of a MUL node's children (k >= 2), by the contract's folds:
     prefixes pre_1.. only up to max(pos), suffixes suf_(k-2).. only down to min(pos)."""
@@ -115,7 +127,7 @@ def mul_others(kids: list, pos: list, v: list, mul) -> list:
     return [pre[j] if j == k - 1 else suf[j] if j == 0 else mul(pre[j], suf[j]) for j in pos]
 
 
-def upward_raw(plan: Plan, target: Target, lam: list) -> list:
+def upward_raw(plan: FlatCircuit, target: Target, lam: list) -> list:
     """v[i] for every node (scalar raw values); ``lam[i]`` is read at INDICATOR nodes."""
     mul, add = target.mul, target.add
     v = [None] * plan.n
@@ -126,20 +138,11 @@ def upward_raw(plan: Plan, target: Target, lam: list) -> list:
         elif o == _PARAM:
             v[i] = plan.param[i]
         else:
-            kids = plan.kids[i]
-            acc = v[kids[0]]
-            f = add if o == _ADD else mul
-            for c in kids[1:]:
-                acc = f(acc, v[c])
-            v[i] = acc
+            v[i] = upward_fold(plan.kids[i], v.__getitem__, add if o == _ADD else mul)
     return v
 
 
-def _is_zero(target: Target, x) -> bool:
-    return (x[0] == 0) if target.kind == "bfp" else (x == 0)
-
-
-def downward_raw(plan: Plan, target: Target, v: list) -> list:
+def downward_raw(plan: FlatCircuit, target: Target, v: list) -> list:
     """d[i] = df/dv_i for every needed node (scalar raw values; 0 elsewhere), by the contract's pruned
     prefix/suffix sequence."""
     mul, add = target.mul, target.add
@@ -148,7 +151,7 @@ def downward_raw(plan: Plan, target: Target, v: list) -> list:
     d[plan.root] = target.one
     for i in range(plan.n - 1, -1, -1):
         pos = plan.need_pos[i]
-        if not pos or _is_zero(target, d[i]):
+        if not pos or target.is_zero(d[i]):
             continue
         kids = plan.kids[i]
         di = d[i]
@@ -170,7 +173,7 @@ class FixedPointRuntime:
         self.target = target
         self.floor_raw = int(floor_raw)
         self.clamps = dict(clamps or {})
-        self._plan = Plan(circuit, target, served)
+        self._plan = FlatCircuit(circuit, target, served)
         self.observed = [-1] * len(circuit.var_names)
         self.v: list | None = None
         self.d: list | None = None
@@ -208,8 +211,8 @@ class FixedPointRuntime:
         self.v = upward_raw(plan, self.target, lam)
         self.f = self.v[plan.root]
         self.d = None
-        zero = _is_zero(self.target, self.f)
-        self.below_floor = bool(zero or (self.target.kind == "fixed" and self.f < self.floor_raw))
+        zero = self.target.is_zero(self.f)
+        self.below_floor = bool(zero or (self.target.has_floor and self.f < self.floor_raw))
         return self.f
 
     def differentiate(self) -> None:
@@ -232,7 +235,7 @@ class FixedPointRuntime:
         x = self.circuit.indicator(v, self._state(v, state))
         q, flag = self.target.posterior(self.d[x], self.f, self.floor_raw)
         self.below_floor = bool(flag)
-        if _is_zero(self.target, self._lambda(x)):
+        if self.target.is_zero(self._lambda(x)):
             return self.target.posterior(self.target.zero, self.target.one)[0]
         return q
 
@@ -247,11 +250,7 @@ def _lambda_vectors(circuit: Circuit, target: Target, obs: np.ndarray) -> dict[i
     return {i: target.vwhere(m, one, zero) for i, m in out.items()}
 
 
-def _vzero_mask(target: Target, x) -> np.ndarray:
-    return (x[0] == 0) if target.kind == "bfp" else (x == 0)
-
-
-def _batch_block(plan: Plan, circuit: Circuit, target: Target, obs: np.ndarray, floor_raw: int):
+def _batch_block(plan: FlatCircuit, circuit: Circuit, target: Target, obs: np.ndarray, floor_raw: int):
     N = obs.shape[0]
     lam = _lambda_vectors(circuit, target, obs)
     mul, add = target.vmul, target.vadd
@@ -263,12 +262,7 @@ def _batch_block(plan: Plan, circuit: Circuit, target: Target, obs: np.ndarray, 
         elif o == _PARAM:
             v[i] = target.vfull(plan.param[i], N)
         else:
-            kids = plan.kids[i]
-            acc = v[kids[0]]
-            f = add if o == _ADD else mul
-            for c in kids[1:]:
-                acc = f(acc, v[c])
-            v[i] = acc
+            v[i] = upward_fold(plan.kids[i], v.__getitem__, add if o == _ADD else mul)
     zero = target.vfull(target.zero, N)
     d: list = [zero] * plan.n
     d[plan.root] = target.vfull(target.one, N)
@@ -291,7 +285,7 @@ def _batch_block(plan: Plan, circuit: Circuit, target: Target, obs: np.ndarray, 
     cols_d, cols_q = [], []
     for node in plan.slot_node:
         q, _ = target.vposterior(d[node], f, floor_raw)
-        lam_zero = _vzero_mask(target, lam[node])
+        lam_zero = target.is_zero(lam[node])
         q = np.where(lam_zero, 0, q)
         cols_d.append(target.vexport(d[node]))
         cols_q.append(target.posterior_export(q))
@@ -308,7 +302,7 @@ def run_batch(circuit: Circuit, target: Target, evidence, clamps: Mapping[int, i
     for v, s in (clamps or {}).items():
         col = ev[:, v]
         col[col < 0] = s
-    plan = Plan(circuit, target, served)
+    plan = FlatCircuit(circuit, target, served)
     parts = [_batch_block(plan, circuit, target, ev[a:a + block], floor_raw)
              for a in range(0, ev.shape[0], block)]
     return {"f": np.concatenate([p[0] for p in parts]), "d": np.concatenate([p[1] for p in parts]),
