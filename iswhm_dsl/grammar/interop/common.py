@@ -41,7 +41,7 @@ def fields_of(meta) -> dict:
 
 
 def _finish(variables: list[Variable], name: str, source: str) -> Model:
-    from iswhm_dsl.grammar.formats._common import finish
+    from iswhm_dsl.grammar.formats._peer import finish
 
     notes: list = []
     model = finish(variables, name, source, notes)
