@@ -6,7 +6,6 @@ the software/date metadata removed, JSON keys are sorted.
 """
 from __future__ import annotations
 
-import io
 import json
 
 
