@@ -20,6 +20,7 @@ from string import Template
 
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.codegen.header import banner
+from iswhm_dsl.codegen.names import CPP_CLOSE, CPP_OPEN, symbol_prefix
 from iswhm_dsl.tables.layout import DN_GUARD, UP_MUL_SELECT, Tables, ctype_for
 
 
@@ -202,6 +203,10 @@ def _downward_kernel(name: str, t: Tables) -> str:
 """
 
 
+def _prefix(t: Tables) -> str:
+    return symbol_prefix(t.model, t.target.name)
+
+
 def _fill4(array: str, lo: str, hi: str, count: int, value: str, what: str) -> str:
     """C statements storing ``value`` into array[lo .. hi-1] (``count`` words): four stores per loop turn,
     then the count % 4 left over as straight-line stores (no tail loop to analyse)."""
@@ -216,7 +221,7 @@ def _param_copy(t: Tables) -> str:
     `k < 0u` would not pass -Wtype-limits)."""
     if not t.param:
         return "    /* the circuit has no parameter */\n"
-    return (f"    uint32_t k;\n    for (k = 0u; k < ISWHM_P; ++k) {{\n        W.v[k] = {t.model}_param[k];\n"
+    return (f"    uint32_t k;\n    for (k = 0u; k < ISWHM_P; ++k) {{\n        W.v[k] = {_prefix(t)}_param[k];\n"
             "    }\n")
 
 
@@ -232,7 +237,8 @@ def _observe_clamps(t: Tables) -> str:
     """iswhm_unobserve_all's loop over the clamped variables (none: no loop, whose test would be 0 < 0)."""
     if not t.clamped:
         return ""
-    m, M = t.model, t.model.upper()
+    m = _prefix(t)
+    M = m.upper()
     return (f"    for (k = 0u; k < {M}_N_CLAMPED; ++k) {{   /* the flight-rule clamps */\n"
             f"        (void)iswhm_observe({m}_clamped[k], (uint32_t){m}_clamp[{m}_clamped[k]]);\n    }}\n")
 
@@ -242,7 +248,7 @@ def _lookups_none(t: Tables) -> str:
     if not t.lk_slot:
         return ""
     return (f"    for (k = 0u; k < {len(t.lk_slot)}u; ++k) {{   /* every lookup unobserved */\n"
-            f"        W.v[{t.model}_lk_slot[k]] = {t.model}_lk_none[k];\n    }}\n")
+            f"        W.v[{_prefix(t)}_lk_slot[k]] = {_prefix(t)}_lk_none[k];\n    }}\n")
 
 
 def _put_macro(t: Tables) -> str:
@@ -264,34 +270,81 @@ def _downward_dispatch(indent: int) -> str:
     return _indent(text, indent)
 
 
+# The public functions: (name, return type, parameters, what it returns on misuse). The header declares
+# them with the build's prefix and, unless ISWHM_NO_SHORT_NAMES is defined, maps iswhm_<name> onto them.
+API = (
+    ("init", "void", "void", "initialise the work buffer and apply the flight-rule clamps; call once first"),
+    ("observe", "int", "uint32_t var, uint32_t state", "0, or -1 for a bad variable or state index"),
+    ("unobserve", "int", "uint32_t var", "0, or -1 for a bad variable index"),
+    ("unobserve_all", "void", "void", "forget all evidence, re-apply the flight-rule clamps"),
+    ("evaluate", "${P}_word_t", "void", "upward pass; returns P(e) (at once if nothing changed)"),
+    ("differentiate", "void", "void", "downward pass (at once if nothing changed)"),
+    ("posterior", "${P}_prob_t", "uint32_t var, uint32_t state",
+     "P(var = state | e); ${PU}_BAD_PROB (above ONE: never a posterior) for a bad index"),
+    ("health_posteriors", "uint32_t", "${P}_prob_t *out",
+     "writes every health posterior (${M}_N_HEALTH_STATES) into out and returns the count; 0 and nothing written when out is NULL"),
+    ("retracted", "${P}_word_t", "uint32_t var, uint32_t state",
+     "P(x, e - X); ${PU}_BAD_WORD for a bad index (test it with ${PU}_IS_BAD_WORD)"),
+    ("evidence_probability", "${P}_word_t", "void", "P(e) (evaluates if the evidence changed)"),
+    ("below_floor", "int", "void",
+     "1 when P(e) is below the certified floor (the posteriors are then not covered by the bound), else 0; "
+     "always of the current evidence (evaluates if it changed)"),
+    ("health_count", "uint32_t", "void", "the number of health outputs"),
+    ("health_var", "uint32_t", "uint32_t k", "variable index of health output k; ${PU}_NO_VAR when k is out of range"),
+    ("state_count", "uint32_t", "uint32_t var", "number of states of var; 0 for a bad variable index"),
+)
+TYPES = ("word_t", "prob_t")
+
+
+def short_names(P: str, PU: str, functions, types=TYPES, macros=()) -> str:
+    """The iswhm_* / ISWHM_* spellings of one build's names (one model per translation unit), unless
+    ISWHM_NO_SHORT_NAMES is defined; a second build's header in the same unit stops with #error."""
+    lines = ["#if !defined(ISWHM_NO_SHORT_NAMES)"]
+    lines += [f"#define iswhm_{n} {P}_{n}" for n in functions + types]
+    lines += [f"#define ISWHM_{n} {PU}_{n}" for n in macros]
+    lines.append("#endif")
+    return "\n".join(lines) + "\n"
+
+
 def render_eval_h(t: Tables, meta: dict) -> str:
     ct = t.target.c
-    return f"""{banner("iswhm_eval.h", meta)}#ifndef ISWHM_EVAL_H
-#define ISWHM_EVAL_H
+    P = symbol_prefix(t.model, t.target.name)
+    PU, M = P.upper(), t.model.upper()
+    sub = {"P": P, "PU": PU, "M": M}
+    decls = "\n".join(f"{Template(r).substitute(sub)} {P}_{n}({Template(a).substitute(sub)});\n"
+                      f"    /* {Template(w).substitute(sub)} */" for n, r, a, w in API)
+    typedef = ct.typedef().replace("iswhm_word_t", f"{P}_word_t")
+    short = short_names(P, PU, tuple(n for n, *_ in API), TYPES, ("TARGET", "BAD_PROB", "BAD_WORD", "IS_BAD_WORD", "NO_VAR"))
+    return f"""{banner("iswhm_eval.h", meta)}#ifndef {PU}_EVAL_H
+#define {PU}_EVAL_H
 
 #include <stdint.h>
 
+/* The C API (docs/tables.md, "The C API"): every name carries the prefix {P}_ so that any set of models
+   and targets links into one binary; iswhm_<name> are short spellings of them for a translation unit that
+   uses one model (define ISWHM_NO_SHORT_NAMES to use several). */
+#if defined(ISWHM_SHORT_NAMES_OF) && !defined(ISWHM_NO_SHORT_NAMES)
+#error "two iswhm models or targets in one translation unit: define ISWHM_NO_SHORT_NAMES and use the prefixed names"
+#endif
+#if !defined(ISWHM_NO_SHORT_NAMES)
+#define ISWHM_SHORT_NAMES_OF {P}
+#endif
+
 /* target {t.target.name}: {ct.describe()} */
-#define ISWHM_TARGET "{t.target.name}"
-{ct.typedef()}
-typedef {ct.prob} iswhm_prob_t;   /* posteriors ({ct.prob_format}) */
+#define {PU}_TARGET "{t.target.name}"
+{typedef}
+typedef {ct.prob.replace("iswhm_word_t", P + "_word_t")} {P}_prob_t;   /* posteriors ({ct.prob_format}) */
+#define {PU}_BAD_PROB {ct.bad_prob}   /* what {P}_posterior returns for a bad index: never a posterior */
+#define {PU}_BAD_WORD {ct.bad_word.replace("iswhm_word_t", P + "_word_t")}   /* what {P}_retracted returns for a bad index */
+#define {PU}_IS_BAD_WORD(x) {ct.is_bad_word}
+#define {PU}_NO_VAR 0xFFFFFFFFu   /* what {P}_health_var returns for k out of range */
 
-void iswhm_init(void);
-int iswhm_observe(uint32_t var, uint32_t state);       /* 0, or -1 for a bad index */
-int iswhm_unobserve(uint32_t var);
-void iswhm_unobserve_all(void);                        /* re-applies the flight-rule clamps */
-iswhm_word_t iswhm_evaluate(void);                     /* upward pass; returns P(e) (at once if nothing changed) */
-void iswhm_differentiate(void);                        /* downward pass (at once if nothing changed) */
-iswhm_prob_t iswhm_posterior(uint32_t var, uint32_t state);
-uint32_t iswhm_health_posteriors(iswhm_prob_t *out);  /* every health posterior (<MODEL>_N_HEALTH_STATES) */
-iswhm_word_t iswhm_retracted(uint32_t var, uint32_t state);  /* P(x, e - X) */
-iswhm_word_t iswhm_evidence_probability(void);
-int iswhm_below_floor(void);                           /* P(e) below the certified floor (or 0) */
-uint32_t iswhm_health_count(void);
-uint32_t iswhm_health_var(uint32_t k);                 /* variable index of health output k */
-uint32_t iswhm_state_count(uint32_t var);
+{CPP_OPEN}
+{decls}
 
-#endif /* ISWHM_EVAL_H */
+{CPP_CLOSE}
+{short}
+#endif /* {PU}_EVAL_H */
 """
 
 
@@ -301,12 +354,14 @@ EVAL_C = Template(resources.files("iswhm_dsl.codegen").joinpath("c/iswhm_eval.c.
 def render_eval_c(t: Tables, meta: dict) -> str:
     """``iswhm_eval.c``: the banner, then the template with ``${name}`` filled in."""
     ct = t.target.c
-    m, M = t.model, t.model.upper()
+    m = _prefix(t)
+    M = m.upper()
     obs_type = ctype_for([-1, max((t.var_slot[v + 1] - t.var_slot[v] for v in range(t.n_vars)), default=1)])
     vc_type, dc_type, sl_type, mask_bits = ctype_for(t.dn_vc), ctype_for(t.dn_dc), ctype_for(t.dn_self), t.max_fanin
     kernels = "\n".join(_downward_kernel(name, t) for name in DOWNWARD)
     return banner("iswhm_eval.c", meta) + EVAL_C.substitute(
         m=m,
+        file=t.model,
         M=M,
         target=t.target.name,
         defines=ct.defines(),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import re
 
 from iswhm_dsl.codegen.header import FORMAT
+from iswhm_dsl.codegen.names import symbol_prefix
 from iswhm_dsl.tables.layout import DERIVED_ARRAYS, LOOKUP_WORDS, Tables, same_word
 from iswhm_dsl.targets.registry import get_target
 
@@ -39,11 +40,12 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
     except ValueError as exc:
         raise ParseError(f"line 1: {exc}") from None
     arrays: dict[str, list] = {}
+    prefix = symbol_prefix(model, target_name)
     for match in _ARRAY.finditer(text):
         name, length, body = match.group(2), int(match.group(3)), match.group(4)
-        if not name.startswith(model + "_"):
-            raise ParseError(f"array {name} does not carry the model prefix {model}_")
-        key = name[len(model) + 1:]
+        if not name.startswith(prefix + "_"):
+            raise ParseError(f"array {name} does not carry the prefix {prefix}_ (model and target)")
+        key = name[len(prefix) + 1:]
         line = text.count("\n", 0, match.start()) + 1
         if key in ("param",) + LOOKUP_WORDS:
             values = [] if body.strip() == "0" else _parse_params(body, target, name, line)   # { 0 }: empty
@@ -60,13 +62,13 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
     missing = [k for k in ("op", "ofs", "child", "arg", "param", "slot_node", "var_slot", "clamp", "health")
                + LOOKUP_WORDS if k not in arrays]
     if missing:
-        raise ParseError(f"missing table(s): {', '.join(model + '_' + k for k in missing)}")
+        raise ParseError(f"missing table(s): {', '.join(prefix + '_' + k for k in missing)}")
     floor = _SCALAR.search(text)
     if not floor:
-        raise ParseError(f"missing {model}_floor_raw")
+        raise ParseError(f"missing {prefix}_floor_raw")
     mode = _DERIVATIVES.search(text)
     if not mode or any(k not in arrays for k in DERIVED_ARRAYS):
-        raise ParseError(f"missing a schedule ({', '.join(model + '_' + k for k in DERIVED_ARRAYS)} and the "
+        raise ParseError(f"missing a schedule ({', '.join(prefix + '_' + k for k in DERIVED_ARRAYS)} and the "
                          "derivatives= line)")
     n = len(arrays["op"])
     t = Tables(model, target, tuple(arrays["op"]), tuple(arrays["ofs"]), tuple(arrays["child"]),
@@ -79,12 +81,12 @@ def parse_tables_c(text: str, var_names=(), var_states=(), check_words: bool = T
             got = arrays[key] if want else []         # an empty C array is written as { 0 }
             for k in range(max(len(want), len(got))):
                 if k >= len(want) or k >= len(got) or want[k] != got[k]:
-                    raise ParseError(f"{model}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
+                    raise ParseError(f"{prefix}_{key} row {k}: {got[k] if k < len(got) else '(missing)'} is not the "
                                      f"schedule the tables give ({want[k] if k < len(want) else '(none)'})")
         object.__setattr__(t, "_file_words", {key: tuple(arrays[key]) for key in LOOKUP_WORDS})
         problems = lookup_word_problems(t)
         if check_words and problems:
-            raise ParseError(f"{model}_{problems[0]}")
+            raise ParseError(f"{prefix}_{problems[0]}")
     return t
 
 

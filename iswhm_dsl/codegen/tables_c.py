@@ -6,6 +6,7 @@ from __future__ import annotations
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.codegen.eval_c import render_eval_c, render_eval_h
 from iswhm_dsl.codegen.header import banner
+from iswhm_dsl.codegen.names import CPP_CLOSE, CPP_OPEN, comment_safe, model_names, symbol_prefix
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
     DOWN_ARRAYS,
@@ -31,14 +32,14 @@ CIRCUIT_ONLY_NOTE = """/* The canonical circuit: `iswhm verify --tables` rebuild
 
 
 def render_tables_c(t: Tables, meta: dict) -> str:
-    m = t.model
+    m = symbol_prefix(t.model, t.target.name)      # the arrays' prefix; the file keeps the model's name
     ct = t.target.c
-    out = [banner(f"{m}_tables.c", meta), f'#include "{m}_tables.h"\n', CIRCUIT_ONLY_NOTE, "#if defined(ISWHM_CIRCUIT_TABLES)"]
+    out = [banner(f"{t.model}_tables.c", meta), f'#include "{t.model}_tables.h"\n', CIRCUIT_ONLY_NOTE, "#if defined(ISWHM_CIRCUIT_TABLES)"]
     for name in CIRCUIT_ONLY:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     out.append("#endif /* ISWHM_CIRCUIT_TABLES */\n")
-    out.append(_array("iswhm_word_t", f"{m}_param", [ct.literal(x) for x in t.param], t.target.literal_width))
+    out.append(_array(f"{m}_word_t", f"{m}_param", [ct.literal(x) for x in t.param], t.target.literal_width))
     for name in ("var_slot", "clamp", "health") + INIT_ARRAYS:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
@@ -58,15 +59,16 @@ def render_tables_c(t: Tables, meta: dict) -> str:
         vals = getattr(t, name)
         out.append(_array(ctype_for(vals), f"{m}_{name}", [str(x) for x in vals], 20))
     for name in LOOKUP_WORDS:
-        out.append(_array("iswhm_word_t", f"{m}_{name}", [ct.literal(x) for x in getattr(t, name)],
+        out.append(_array(f"{m}_word_t", f"{m}_{name}", [ct.literal(x) for x in getattr(t, name)],
                           t.target.literal_width))
     out.append(f"const uint32_t {m}_floor_raw = {int(t.floor_raw)}u;\n")
     return "\n".join(out)
 
 
 def render_tables_h(t: Tables, meta: dict) -> str:
-    m, M = t.model, t.model.upper()
-    lines = [banner(f"{m}_tables.h", meta), f"#ifndef {M}_TABLES_H", f"#define {M}_TABLES_H", "",
+    m = symbol_prefix(t.model, t.target.name)
+    M, MM = m.upper(), t.model.upper()
+    lines = [banner(f"{t.model}_tables.h", meta), f"#ifndef {M}_TABLES_H", f"#define {M}_TABLES_H", "",
              '#include "iswhm_eval.h"', "",
              f"#define {M}_N_NODES {t.n_nodes}u", f"#define {M}_N_EDGES {len(t.child)}u",
              f"#define {M}_N_PARAMS {len(t.param)}u", f"#define {M}_N_VARS {t.n_vars}u",
@@ -76,28 +78,37 @@ def render_tables_h(t: Tables, meta: dict) -> str:
              f"#define {M}_N_DOWN {len(t.down)}u", f"#define {M}_N_UP_RUNS {len(t.up_run_n)}u",
              f"#define {M}_N_DN_RUNS {len(t.dn_run_n)}u", f"#define {M}_N_CLAMPED {len(t.clamped)}u",
              f"#define {M}_N_V {t.n_v}u", f"#define {M}_N_D {t.n_d}u",
-             f"#define {M}_ROOT_V {t.root_v}u", f"#define {M}_ROOT_D {t.root_d}u", "",
-             "/* variables (index: name = state indices) */"]
-    for v, name in enumerate(t.var_names):
-        states = ", ".join(f"{k} {s}" for k, s in enumerate(t.var_states[v]))
-        lines.append(f"/* {v}: {_comment_safe(name)} = {_comment_safe(states)} */")
-    lines += ["", "#if defined(ISWHM_CIRCUIT_TABLES)   /* the canonical circuit (see the tables file) */"]
+             f"#define {M}_ROOT_V {t.root_v}u", f"#define {M}_ROOT_D {t.root_d}u", ""]
+    lines += _names_block(t)
+    lines += ["", CPP_OPEN, "#if defined(ISWHM_CIRCUIT_TABLES)   /* the canonical circuit (see the tables file) */"]
     for name in CIRCUIT_ONLY:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     lines.append("#endif")
-    lines.append(f"extern const iswhm_word_t {m}_param[{max(len(t.param), 1)}];")
+    lines.append(f"extern const {m}_word_t {m}_param[{max(len(t.param), 1)}];")
     for name in ("var_slot", "clamp", "health") + INIT_ARRAYS + DOWN_ARRAYS + UP_ARRAYS + LOOKUP_ARRAYS:
         vals = getattr(t, name)
         lines.append(f"extern const {ctype_for(vals)} {m}_{name}[{max(len(vals), 1)}];")
     for name in LOOKUP_WORDS:
-        lines.append(f"extern const iswhm_word_t {m}_{name}[{max(len(getattr(t, name)), 1)}];")
-    lines += [f"extern const uint32_t {m}_floor_raw;", "", f"#endif /* {M}_TABLES_H */", ""]
+        lines.append(f"extern const {m}_word_t {m}_{name}[{max(len(getattr(t, name)), 1)}];")
+    lines += [f"extern const uint32_t {m}_floor_raw;", "", CPP_CLOSE, f"#endif /* {M}_TABLES_H */", ""]
     return "\n".join(lines)
 
 
-def _comment_safe(text: str) -> str:
-    return text.replace("*/", "* /").replace("/*", "/ *")
+def _names_block(t: Tables) -> list[str]:
+    """The model's named constants (docs/tables.md, "Names"): the same for every target of the model, so
+    guarded by <MODEL>_NAMES_H (two targets' headers can share a translation unit)."""
+    MM = t.model.upper()
+    lines = [f"/* names of model {t.model}: variables (index), their states (index within the variable),",
+             f"   health outputs ({MM}_OUT_*: k as iswhm_health_var takes it) and health posteriors ({MM}_POST_*:",
+             f"   the position in iswhm_health_posteriors' array); C identifiers, collisions numbered _2, _3, ... */",
+             f"#ifndef {MM}_NAMES_H", f"#define {MM}_NAMES_H",
+             f"#define {MM}_N_VARS {t.n_vars}u", f"#define {MM}_N_HEALTH {len(t.health)}u",
+             f"#define {MM}_N_HEALTH_STATES {t.n_health_states}u"]
+    for macro, value, what in model_names(t.model, t.var_names, t.var_states, t.health):
+        lines.append(f"#define {macro} {value}u   /* {comment_safe(what)} */")
+    lines.append(f"#endif /* {MM}_NAMES_H */")
+    return lines
 
 
 def render_all(t: Tables, meta: dict) -> dict[str, str]:

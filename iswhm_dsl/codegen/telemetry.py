@@ -47,6 +47,7 @@ class Layout:
     names: tuple[str, ...]                   # "Var=state" per fault slot
     bits: int = DEFAULT_BITS
     post_frac_bits: int | None = 31          # None for float32 posteriors
+    prefix: str = ""                         # the build's symbol prefix (names.symbol_prefix); "" -> the model
 
     @property
     def index_bits(self) -> int:
@@ -78,7 +79,9 @@ def layout_for(tables, bits: int = DEFAULT_BITS) -> Layout:
                 names.append(f"{v}={s}")
     t = tables.target
     frac = None if t.float_posterior else t.posterior_frac_bits
-    return Layout(tuple(faults), tuple(names), bits, frac)
+    from iswhm_dsl.codegen.names import symbol_prefix
+
+    return Layout(tuple(faults), tuple(names), bits, frac, symbol_prefix(tables.model, tables.target.name))
 
 
 def quantise(layout: Layout, raw) -> int:
@@ -156,6 +159,8 @@ def decode(layout: Layout, data: bytes) -> Packet:
 # ---- C ---------------------------------------------------------------------------------------------
 def render_c(layout: Layout, model: str, banner: str) -> dict[str, str]:
     """``iswhm_telemetry.h`` and ``iswhm_telemetry.c`` (encoder reading the evaluator; decoder)."""
+    from iswhm_dsl.codegen.eval_c import short_names
+    from iswhm_dsl.codegen.names import CPP_CLOSE, CPP_OPEN
     from iswhm_dsl.tables.layout import ctype_for
 
     n = len(layout.faults)
@@ -289,6 +294,18 @@ int iswhm_telemetry_decode(const uint8_t buf[ISWHM_TELEMETRY_BYTES], iswhm_packe
     return out->fault < ISWHM_TELEMETRY_FAULTS ? 0 : -1;
 }}
 """
+    P = layout.prefix or model
+    PU = P.upper()
+    for old, new in (("ISWHM_TELEMETRY_H", f"{PU}_TELEMETRY_H"), ("ISWHM_TELEMETRY_", f"{PU}_TELEMETRY_"),
+                     ("iswhm_telemetry_", f"{P}_telemetry_"), ("iswhm_fault_", f"{P}_fault_"),
+                     ("iswhm_crc8", f"{P}_crc8"), ("iswhm_packet_t", f"{P}_packet_t")):
+        header, source = header.replace(old, new), source.replace(old, new)
+    header = header.replace("const iswhm_prob_t *post", f"const {P}_prob_t *post")
+    short = short_names(P, PU, ("telemetry_encode", "telemetry_pack", "telemetry_decode", "crc8", "fault_var",
+                                "fault_state"), ("packet_t",), ("TELEMETRY_BYTES", "TELEMETRY_FAULTS", "TELEMETRY_BITS"))
+    header = header.replace(f"#endif /* {PU}_TELEMETRY_H */", f"{CPP_CLOSE}\n{short}\n#endif /* {PU}_TELEMETRY_H */")
+    header = header.replace('#include "iswhm_eval.h"\n', '#include "iswhm_eval.h"\n\n' + CPP_OPEN, 1)
+    source = source.replace(f'#include "iswhm_telemetry.h"', '#undef ISWHM_NO_SHORT_NAMES               /* written in its build\'s short names */\n#include "iswhm_telemetry.h"', 1)
     return {"iswhm_telemetry.h": header, "iswhm_telemetry.c": source}
 
 

@@ -164,6 +164,24 @@ class CTarget:
             return "(ISWHM_IS_ZERO(f) || (f) < ISWHM_FLOOR_RAW)"
         return "(ISWHM_IS_ZERO(f))"
 
+    # The C API's misuse sentinels (docs/tables.md, "The C API"): a posterior is at most ONE and a word
+    # never reaches the all-ones pattern (it would be 2^(w-F) - 2^-F, at least 2), so that pattern is neither.
+    _ALL_ONES = {"uint32_t": "0xFFFFFFFFu", "uint16_t": "0xFFFFu"}
+
+    @property
+    def bad_prob(self) -> str:
+        """What iswhm_posterior returns for a bad index (above ONE: never a posterior)."""
+        return f"(({self.prob}){self._ALL_ONES[self.prob]})"
+
+    @property
+    def bad_word(self) -> str:
+        """What iswhm_retracted returns for a bad index (never a word the passes produce)."""
+        return f"(({self.word}){self._ALL_ONES[self.word]})"
+
+    @property
+    def is_bad_word(self) -> str:
+        return f"((x) == {self._ALL_ONES[self.word]})"
+
     def typedef(self) -> str:
         """The header's definition of iswhm_word_t."""
         return f"typedef {self.word} iswhm_word_t;"

@@ -177,6 +177,10 @@ class BfpCTarget(CTarget):
     div_operand = "W.f.m"
     unrolled = (2, 3, 4)
 
+    bad_prob = "((uint32_t)0xFFFFFFFFu)"   # a Q1.31 posterior is at most 2^31
+    bad_word = "((iswhm_word_t){1u, 0})"    # m = 1 is never normalised: no pass produces it
+    is_bad_word = "((x).m == 1u)"
+
     def typedef(self) -> str:
         return "typedef struct {\n    uint32_t m; /* 0 or in [2^31, 2^32) */\n    int32_t e;\n} iswhm_word_t;"
 

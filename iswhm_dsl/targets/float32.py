@@ -101,6 +101,10 @@ class Float32CTarget(CTarget):
     zero_test = "((x) == 0.0f)"
     unrolled = (2, 3, 4)
 
+    bad_prob = "(-1.0f)"                  # posteriors and words are never negative
+    bad_word = "(-1.0f)"
+    is_bad_word = "((x) < 0.0f)"
+
     def describe(self) -> str:
         return "IEEE binary32 float, round to nearest even, no FMA contraction (-ffp-contract=off)"
 

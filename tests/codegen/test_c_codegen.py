@@ -150,7 +150,7 @@ int main(void)
     lines = run_rows(exe, b"").decode().split("\n")
     assert lines[0] == "-1 -1 -1"
     want = run_batch(cm.circuit, target, np.full((1, tables.n_vars), -1), clamps_of(model), tables.floor_raw)
-    assert lines[1] == f"0 {int(want['posterior'][0, tables.var_slot[3]])}"
+    assert lines[1] == f"4294967295 {int(want['posterior'][0, tables.var_slot[3]])}"   # ROVER_Q31_30_BAD_PROB
 
 
 @pytest.mark.parametrize("tname", ["q31@30", "bfp32"])
