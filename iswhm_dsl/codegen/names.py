@@ -74,7 +74,7 @@ def model_names(model: str, var_names, var_states, health) -> list[tuple[str, in
 def signal_names(model: str, signals) -> list[str]:
     """``<M>_PP_SIG_<SIGNAL>`` for every evidence signal, distinct (the preprocessing header's enum)."""
     namer = Namer()
-    return [namer.take(f"{model.upper()}_PP_SIG_{word(s)}") for s in signals]
+    return [namer.take(f"{model.upper()}_PP_SIG_{c_identifier(s).upper()}") for s in signals]
 
 
 def comment_safe(text: str) -> str:
@@ -83,3 +83,17 @@ def comment_safe(text: str) -> str:
 
 CPP_OPEN = "#ifdef __cplusplus\nextern \"C\" {\n#endif\n"
 CPP_CLOSE = "#ifdef __cplusplus\n}\n#endif\n"
+
+
+def model_name_of(name: str | None, spec_path: str | None) -> str:
+    """The name a build's files and symbols carry: the spec's, unless it has none or only a BIF's
+    placeholder (``network unknown``), then the spec file's stem (``alarm.bif`` -> ``alarm``)."""
+    if name and name.strip().lower() != "unknown":
+        return name
+    if spec_path:
+        from pathlib import Path
+
+        stem = Path(str(spec_path)).name.split(".")[0]
+        if stem:
+            return stem
+    return name or "model"

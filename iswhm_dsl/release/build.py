@@ -74,6 +74,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     from iswhm_dsl.ac import serialize
     from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.codegen import certificate, header, tables_c, telemetry
+    from iswhm_dsl.codegen.names import model_name_of
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.verify.analysis import bounds
@@ -89,7 +90,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     extra = {"bits": (target.name,), "target_error": None, "floor": tb.floor, "bounds_search": bounds_search}
     options = VerifyOptions(seed=seed, extra=extra)
     report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit))
-    tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
+    tables = build_tables(circuit, target, model_name_of(model.name, spec_path), clamps_of(model), health,
                           tb.floor_raw if target.has_floor else 0, derivatives)
     meta = {"model": tables.model, "target": target.name,
             "spec_sha256": certificate.sha256(certificate.normalised_spec(model)),

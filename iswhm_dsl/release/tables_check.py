@@ -176,7 +176,7 @@ class TablesCheck(Check):
 
         out: list[Finding] = []
         try:
-            expected = build_tables(shipped, parsed.target, model.name or "model", clamps_of(model), model.health_outputs(),
+            expected = build_tables(shipped, parsed.target, parsed.model, clamps_of(model), model.health_outputs(),
                                     parsed.floor_raw, parsed.derivatives)
         except IswhmError as exc:
             expected = None

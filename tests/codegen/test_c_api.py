@@ -78,6 +78,7 @@ def test_names_differing_only_in_punctuation_get_distinct_deterministic_macros()
     assert got == names.model_names("m", ("a.b", "a_b", "a-b", "N_VARS"), (("x", "x!"), ("y",), ("y",), ("z",)), (0,))
     assert all(re.fullmatch(r"[A-Z_][A-Z0-9_]*", m) for m in macros)
     assert names.signal_names("m", ("v.x", "v_x")) == ["M_PP_SIG_V_X", "M_PP_SIG_V_X_2"]
+    assert names.model_name_of("unknown", "nets/alarm.bif") == "alarm" and names.model_name_of("rover", "x.bif") == "rover"
 
 
 def test_a_cpp_program_links_the_c_objects(tmp_path):
