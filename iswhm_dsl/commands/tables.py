@@ -63,7 +63,7 @@ def summary(a: Artifacts) -> list[str]:
              f"({', '.join(r.name + ' ' + r.status for r in a.report.results)})",
              f"  certified bound on every health posterior: <= {float(worst):.3g}"
              + (f" when P(e) >= {float(tb.floor):.4g} (runtime flag: f < {tb.floor_raw} raw)"
-                if t.target.has_floor else " for every evidence set"),
+                if t.target.has_floor and tb.floor is not None else " for every evidence set"),
              f"  RAM {s['ram_total']} B (v, d, scratch, observed), flash {s['flash_total']} B (const tables)",
              f"  downward pass: derivatives of {t.derivatives} variables ({len(t.down)} of "
              f"{t.n_nodes - len(t.param) - t.n_slots} inner nodes)",

@@ -209,7 +209,7 @@ class FixedPointRuntime:
         self.f = self.v[plan.root]
         self.d = None
         zero = _is_zero(self.target, self.f)
-        self.below_floor = bool(zero or (self.target.kind == "fixed" and self.f < self.floor_raw))
+        self.below_floor = bool(zero or (self.target.has_floor and self.target.posterior(self.target.one, self.f, self.floor_raw)[1]))
         return self.f
 
     def differentiate(self) -> None:

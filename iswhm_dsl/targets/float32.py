@@ -39,6 +39,9 @@ class Float32Target(Target):
     unit_roundoff = Fraction(1, 1 << 24)
     unit_roundoff_add = Fraction(1, 1 << 24)
     literal_width = 6
+    # the runtime flags f below the certified floor (floor_raw: the binary32 bits of the least float32 >= the
+    # floor; for f >= 0 the bits order as the values), so a posterior under underflow is never unflagged
+    has_floor = True
 
     @classmethod
     def named(cls, base: str, frac: str, name: str) -> Float32Target:
@@ -60,10 +63,20 @@ class Float32Target(Target):
     def add(self, a, b):
         return np.float32(np.float32(a) + np.float32(b))
 
+    def floor_raw_of(self, floor: Fraction) -> int:
+        """The bits of the least binary32 value >= floor (the runtime's floor_raw)."""
+        x = _float32_from_fraction(Fraction(floor))
+        if Fraction(float(x)) < floor:
+            x = np.nextafter(x, np.float32(np.inf), dtype=np.float32)
+        return int(np.float32(x).view(np.uint32))
+
     def posterior(self, d, f, floor_raw=0):
         if f == 0:
             return np.float32(0.0), True
-        return np.float32(np.float32(d) / np.float32(f)), False
+        low = int(np.float32(f).view(np.uint32)) < floor_raw
+        if np.float32(d) >= np.float32(f):              # clamped to ONE (the exact posterior is at most 1)
+            return np.float32(1.0), low
+        return np.float32(np.float32(d) / np.float32(f)), low
 
     def posterior_to_fraction(self, q) -> Fraction:
         return Fraction(float(q))
@@ -84,7 +97,9 @@ class Float32Target(Target):
         zero = f == 0
         with np.errstate(divide="ignore", invalid="ignore"):
             q = (d / np.where(zero, np.float32(1), f)).astype(np.float32)
-        return np.where(zero, np.float32(0), q).astype(np.float32), zero
+        low = np.asarray(f, dtype=np.float32).view(np.uint32) < np.uint32(floor_raw)
+        q = np.where(np.asarray(d, dtype=np.float32) >= f, np.float32(1), q)   # clamped to ONE
+        return np.where(zero, np.float32(0), q).astype(np.float32), zero | low
 
     def vexport(self, a):
         return a.astype(np.float32)
@@ -119,8 +134,21 @@ class Float32CTarget(CTarget):
             raise ValueError(tok)
         return np.float32(float.fromhex(tok[:-1]))
 
+    below_floor = "(ISWHM_IS_ZERO(f) || iswhm_f32_bits(f) < ISWHM_FLOOR_RAW)"
+
     def ops(self) -> str:
-        return """static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
+        return """/* the binary32 bits of f (for f >= 0 they order as the values: the floor test is on them) */
+static uint32_t iswhm_f32_bits(iswhm_word_t f)
+{
+    union {
+        iswhm_word_t f;
+        uint32_t u;
+    } x;
+    x.f = f;
+    return x.u;
+}
+
+static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
 {
     return a * b;
 }
@@ -134,6 +162,6 @@ static iswhm_word_t iswhm_add(iswhm_word_t a, iswhm_word_t b)
     def div_ops(self) -> str:
         return """static iswhm_prob_t iswhm_div(iswhm_word_t d, iswhm_word_t f)
 {
-    return f == 0.0f ? 0.0f : d / f;
+    return f == 0.0f ? 0.0f : (d >= f ? 1.0f : d / f);   /* clamped to ONE: d < f gives at most 1 */
 }
 """

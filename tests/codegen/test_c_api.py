@@ -230,3 +230,57 @@ def _impossible_pair(model, cm, target, tables):
     if not hits:
         pytest.fail("no impossible pair of observations")
     return hits[0]
+
+
+TINY_BIF = "network unknown {\n}\nvariable H {\n  type discrete [ 2 ] { ok, bad };\n}\n" + "".join(
+    f"variable S{k} {{\n  type discrete [ 2 ] {{ off, on }};\n}}\n" for k in range(5)) + \
+    "probability ( H ) {\n  table 0.5, 0.5;\n}\n" + "".join(
+    f"probability ( S{k} | H ) {{\n  (ok) 0.999999999, 0.000000001;\n  (bad) 0.999999998, 0.000000002;\n}}\n"
+    for k in range(5))
+
+
+def test_float32_flags_p_e_below_its_certified_floor_and_never_leaves_0_1_unflagged(tmp_path):
+    """Five sensors all 'on' at 1e-9 / 2e-9: P(e) = (1 + 32) / 2 * 1e-45 is subnormal in binary32, where the
+    computed P(H = bad | e) is 1.0 (exact 32/33) -- a posterior outside the certified bound, which the C used
+    to return with the floor flag 0. The generated C flags it; at P(e) = 4.5e-27 (two sensors on, above the
+    floor) it does not, and its posterior is within the bound of the exact 4/5."""
+    from oracles.c_harness import BATCH_HARNESS
+    from iswhm_dsl.targets.registry import get_target
+    spec = tmp_path / "tiny.bif"
+    spec.write_text(TINY_BIF)
+    model = load(spec)
+    cm = compile_model(model)
+    target = get_target("float32")
+    tb = bounds_of(cm, model, target)                          # the certified floor (no --floor given)
+    assert tb.floor is not None and 1.6e-44 < float(tb.floor) < 4.5e-27
+    tables = build_tables(cm.circuit, target, names.model_name_of(model.name, str(spec)), clamps_of(model),
+                          model.health_outputs(), tb.floor_raw)
+    assert tables.model == "tiny"
+    meta = {"model": tables.model, "target": target.name}
+    files = tables_c.render_all(tables, meta)
+    layout = telemetry.layout_for(tables, 8)
+    files.update(telemetry.render_c(layout, tables.model, header.banner("iswhm_telemetry", meta)))
+    write_files(tmp_path, files)
+    assert abs(tables_floor(tables) - float(tb.floor)) <= float(tb.floor) * 2 ** -23
+    exe = compile_harness(tmp_path, "tiny", tables.n_vars, BATCH_HARNESS, "batch",
+                          ["iswhm_eval.c", "tiny_tables.c", "iswhm_telemetry.c"])
+    ev = np.array([[-1, 1, 1, 1, 1, 1], [-1, 1, 1, -1, -1, -1]])
+    got = np.frombuffer(run_rows(exe, ev.astype(np.int16).tobytes()),
+                        dtype=np.dtype([("f", "<f4"), ("d", "<f4", (12,)), ("q", "<f4", (12,)), ("flag", "u1"),
+                                        ("packet", "u1", (layout.n_bytes,))]))
+    assert 0 < got["f"][0] < float(tb.floor) < got["f"][1]
+    assert list(got["flag"]) == [1, 0]
+    assert abs(float(got["q"][1][1]) - 4 / 5) <= float(tb.var_bound(0))      # exact: 4e-18 / (1e-18 + 4e-18)
+    assert ((got["q"] >= 0) & (got["q"] <= 1)).all()
+    want = run_batch(cm.circuit, target, ev, clamps_of(model), tables.floor_raw)
+    assert np.array_equal(got["flag"].astype(bool), want["flag"])
+
+
+def bounds_of(cm, model, target):
+    from iswhm_dsl.verify.analysis import bounds
+    return bounds.analyse(cm.circuit, target, model.health_outputs(), None, None, "health")
+
+
+def tables_floor(tables) -> float:
+    """The float32 floor the tables flag below (from floor_raw's bits: an independent decoding)."""
+    return float(np.array([tables.floor_raw], dtype=np.uint32).view(np.float32)[0])

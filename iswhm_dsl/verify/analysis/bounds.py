@@ -29,8 +29,8 @@ lower bound on every nonzero exact value (mul: product, add: minimum) and checks
 range (and the bfp32 exponent range). When float32 can underflow, every operation also gets an
 absolute error <= 2^-150 (half the smallest subnormal), propagated like ProbLP's absolute rule, and
 the posterior bound then needs a floor: the P(e) at which those terms add <= 1/1024 of the relative
-bound (about 1e-35 on the rover). The float32 runtime flags only f = 0, so that floor is reported, not
-enforced.
+bound (about 1e-35 on the rover). The float32 runtime flags f below that floor (``floor_raw``: the bits
+of the least binary32 value >= it), so no posterior outside the bound goes unflagged.
 """
 from __future__ import annotations
 
@@ -526,7 +526,8 @@ def analyse(circuit: Circuit, target: Target, variables, eps: Fraction | None = 
         cert = Fraction(floor) if floor is not None else max(p_mins, default=Fraction(0))
         out = [SlotBound(v, s, x, min(Fraction(1), up(r + underflow_extra(target, counts, x, cert))), p)
                for (v, s, x), r, p in zip(slots, rel, p_mins)]
-        tb = TargetBounds(target, out, eps, cert, 0, counts=counts, underflow_ok=False)
+        raw = target.floor_raw_of(cert) if target.has_floor else 0     # float32: the runtime flags f < cert
+        tb = TargetBounds(target, out, eps, cert, raw, counts=counts, underflow_ok=False)
     if eps is not None:
         tb.achievable = all(s.bound <= Fraction(eps) for s in out)
     return tb
