@@ -62,9 +62,9 @@ def object_sizes(obj: Path) -> dict[str, int]:
 
 
 def build_sizes(src_dir: Path, model: str, thumb: bool, work: Path, flags: tuple[str, ...]) -> dict[str, int]:
-    """Summed sections of the tables and evaluator objects."""
+    """Summed sections of every generated object: tables, evaluator, preprocessing, telemetry."""
     total = {".text": 0, ".rodata": 0, ".data": 0, ".bss": 0}
-    for name in (f"{model}_tables.c", "iswhm_eval.c"):
+    for name in sorted(p.name for p in src_dir.glob("*.c")):
         obj = work / (name + (".thumb" if thumb else ".arm") + ".o")
         _run([GCC, *flags, *(["-mthumb"] if thumb else []), f"-I{src_dir}", "-c", str(src_dir / name),
               "-o", str(obj)])

@@ -48,6 +48,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--derivatives", choices=("health", "all"), default="health",
                    help="whose derivatives the downward pass computes: the health variables' (posteriors; "
                    "default) or every variable's (also retracted marginals of observed sensors)")
+    p.add_argument("--max-flash", type=_int_in(0, 1 << 32), default=None, metavar="N",
+                   help="fail (exit 1, nothing written) when the counted flash (tables, preprocessing, telemetry) exceeds N bytes")
+    p.add_argument("--max-ram", type=_int_in(0, 1 << 32), default=None, metavar="N",
+                   help="fail (exit 1, nothing written) when the counted RAM (work buffer, preprocessing windows) exceeds N bytes")
     p.add_argument("--report", action="store_true",
                    help="also print sizes, the ARM7TDMI build (arm-none-eabi-gcc) and the cycle estimate (qemu-arm)")
     p.set_defaults(func=run)
@@ -55,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def summary(a: Artifacts) -> list[str]:
     t, tb = a.tables, a.bounds
-    s = t.sizes()
+    s = footprint_of(a)
     worst = max(x.bound for x in tb.slots)
     lines = [f"{t.model}: target {t.target.name}, {t.n_nodes} nodes, {len(t.child)} edges, {len(t.param)} parameters, "
              f"{t.n_slots} indicator slots, {len(t.health)} health outputs",
@@ -64,7 +68,8 @@ def summary(a: Artifacts) -> list[str]:
              f"  certified bound on every health posterior: <= {float(worst):.3g}"
              + (f" when P(e) >= {float(tb.floor):.4g} (runtime flag: f < {tb.floor_raw} raw)"
                 if t.target.has_floor and tb.floor is not None else " for every evidence set"),
-             f"  RAM {s['ram_total']} B (v, d, scratch, observed), flash {s['flash_total']} B (const tables)",
+             f"  RAM {s['ram_total']} B (v, d, scratch, observed, preprocessing windows), flash {s['flash_total']} B "
+             "(const tables of the evaluator, preprocessing and telemetry)",
              f"  downward pass: derivatives of {t.derivatives} variables ({len(t.down)} of "
              f"{t.n_nodes - len(t.param) - t.n_slots} inner nodes)",
              f"  telemetry: {a.layout.n_bytes} bytes/cycle ({len(a.layout.faults)} fault slots x {a.layout.bits} bits)"]
@@ -98,18 +103,37 @@ def run(args: argparse.Namespace) -> int:
         print(f"iswhm tables: the certified bound {float(worst.bound):.3g} on {name} exceeds --target-error "
               f"{float(art.eps):.3g}; nothing written (raise --target-error, or use q31@F / bfp32)", file=sys.stderr)
         return 1
+    over = budget_problems(footprint_of(art), args.max_flash, args.max_ram)
+    if over:
+        for msg in over:
+            print(f"iswhm tables: {msg}; nothing written to {args.output}", file=sys.stderr)
+        return 1
     atomic_write_dir(args.output, art.files)
     print(f"  wrote {len(art.files)} files to {args.output}: {', '.join(sorted(art.files))}")
     if args.report:
-        print_report(art)
+        print_report(art, args.max_flash, args.max_ram)
     return 0
 
 
-def print_report(art: Artifacts) -> None:
+def footprint_of(art: Artifacts) -> dict:
+    from iswhm_dsl.codegen import preprocess
+    from iswhm_dsl.codegen.footprint import footprint
+
+    return footprint(art.tables, preprocess.plan_of(art.model), art.layout)
+
+
+def budget_problems(fp: dict, max_flash, max_ram) -> list[str]:
+    from iswhm_dsl.codegen.footprint import budget_problems as problems
+
+    return problems(fp, max_flash, max_ram)
+
+
+def print_report(art: Artifacts, max_flash=None, max_ram=None) -> None:
     from iswhm_dsl.codegen import arm_report
+    from iswhm_dsl.codegen.footprint import budget_warnings
 
     t = art.tables
-    s = t.sizes()
+    s = footprint_of(art)
     print("report:")
     print("  table bytes: " + ", ".join(f"{k} {v}" for k, v in s["flash"].items()))
     print("  work buffer: " + ", ".join(f"{k} {v}" for k, v in s["ram"].items()))
@@ -120,4 +144,10 @@ def print_report(art: Artifacts) -> None:
     rep = arm_report.report(art.files, t.model, t.n_vars, evidences,
                             warm=("observe all, unchanged since the last cycle",))
     for line in arm_report.format_report(rep):
+        print("  " + line)
+    measured = None
+    if rep.get("available"):
+        modes = rep["modes"].values()
+        measured = {"flash": max(e["flash"] for e in modes), "ram": max(e["ram"] for e in modes)}
+    for line in budget_warnings(s, measured, max_flash, max_ram):
         print("  " + line)

@@ -104,10 +104,13 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     if pp_plan.vars:
         files.update(preprocess_c.render(pp_plan))
     files[f"{tables.model}.circuit.json"] = circuit_json
-    sizes = tables.sizes()
+    from iswhm_dsl.codegen.footprint import footprint   # the whole on-board footprint, not the tables alone
+
+    sizes = footprint(tables, pp_plan, layout)
     cert = certificate.build(model, tables, circuit_json, files, report, tb, layout.to_dict(), eps,
                              {"ram_bytes": sizes["ram_total"], "flash_bytes": sizes["flash_total"],
                               "ram": sizes["ram"], "flash": sizes["flash"], "method": "table bytes computed from "
-                              "the C types (docs/tables.md); `iswhm tables --report` measures the ARM build"})
+                              "the C types: evaluator, evidence preprocessing, telemetry (docs/tables.md); `iswhm tables --report` "
+                              "measures the ARM build"})
     files[f"{tables.model}.cert.json"] = cert
     return Artifacts(files, tables, tb, report, model, layout, eps)
