@@ -76,3 +76,13 @@ def budget_warnings(fp: dict, measured: dict | None, max_flash: int | None, max_
             out.append(f"warning: {what} {figure} B is {100 * figure / NXT[key]:.0f}% of the NXT's {NXT[key]} B "
                        f"(more than {float(NXT_SHARE):.0%}; set a budget with --max-{key})")
     return out
+
+
+def budget_line(fp: dict, measured: dict | None) -> str:
+    """The report's line of the footprint against the NXT's memory (always printed)."""
+    parts = []
+    for what in ("flash", "ram"):
+        figure = max(fp[f"{what}_total"], (measured or {}).get(what, 0))
+        parts.append(f"{what if what == 'flash' else 'RAM'} {figure} B = {100 * figure / NXT[what]:.1f}% of the NXT's "
+                     f"{NXT[what]} B")
+    return "on-board footprint: " + ", ".join(parts) + " (counted, or the ARM build's when larger)"

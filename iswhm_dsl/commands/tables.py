@@ -130,7 +130,7 @@ def budget_problems(fp: dict, max_flash, max_ram) -> list[str]:
 
 def print_report(art: Artifacts, max_flash=None, max_ram=None) -> None:
     from iswhm_dsl.codegen import arm_report
-    from iswhm_dsl.codegen.footprint import budget_warnings
+    from iswhm_dsl.codegen.footprint import budget_line, budget_warnings
 
     t = art.tables
     s = footprint_of(art)
@@ -149,5 +149,5 @@ def print_report(art: Artifacts, max_flash=None, max_ram=None) -> None:
     if rep.get("available"):
         modes = rep["modes"].values()
         measured = {"flash": max(e["flash"] for e in modes), "ram": max(e["ram"] for e in modes)}
-    for line in budget_warnings(s, measured, max_flash, max_ram):
+    for line in [budget_line(s, measured)] + budget_warnings(s, measured, max_flash, max_ram):
         print("  " + line)

@@ -68,3 +68,4 @@ def test_report_warns_against_the_budget():
     assert len(w) == 1 and "33284 B" in w[0] and "--max-flash 32768 B" in w[0]
     w = footprint.budget_warnings({"flash_total": 70000, "ram_total": 20000}, {"flash": 80000, "ram": 1}, None, None)
     assert len(w) == 2 and "80000 B" in w[0] and "20000 B" in w[1]
+    assert "flash 33284 B = 12.7% of the NXT's 262144 B" in footprint.budget_line(fp, None)
