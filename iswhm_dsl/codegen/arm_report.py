@@ -32,7 +32,7 @@ CFLAGS = ("-std=c99", "-mcpu=arm7tdmi", "-ffreestanding", "-Wall", "-Wextra", "-
 # and float32's are larger inlined bodies or calls, where -O2 only grows the code (bfp32: +3.4 KB, no faster).
 OPT_LEVEL = {"q15": "-O2", "q31": "-O2"}
 DEFAULT_OPT = "-Os"
-_TARGET = re.compile(r'#define ISWHM_TARGET "(\w+)')
+_TARGET = re.compile(r'#define \w+_TARGET "(\w+)')
 
 
 def cflags_for(files: dict[str, str]) -> tuple[str, ...]:

@@ -134,21 +134,11 @@ class Float32CTarget(CTarget):
             raise ValueError(tok)
         return np.float32(float.fromhex(tok[:-1]))
 
-    below_floor = "(ISWHM_IS_ZERO(f) || iswhm_f32_bits(f) < ISWHM_FLOOR_RAW)"
+    # f's binary32 bits through a C99 compound literal of a union (for f >= 0 they order as the values)
+    below_floor = "(ISWHM_IS_ZERO(f) || ((union { iswhm_word_t w; uint32_t u; }){ f }).u < ISWHM_FLOOR_RAW)"
 
     def ops(self) -> str:
-        return """/* the binary32 bits of f (for f >= 0 they order as the values: the floor test is on them) */
-static uint32_t iswhm_f32_bits(iswhm_word_t f)
-{
-    union {
-        iswhm_word_t f;
-        uint32_t u;
-    } x;
-    x.f = f;
-    return x.u;
-}
-
-static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
+        return """static iswhm_word_t iswhm_mul(iswhm_word_t a, iswhm_word_t b)
 {
     return a * b;
 }
