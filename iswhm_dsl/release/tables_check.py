@@ -144,6 +144,7 @@ class TablesCheck(Check):
         from iswhm_dsl.ac import serialize
         from iswhm_dsl.errors import IswhmError
         from iswhm_dsl.codegen import read_tables_c
+        from iswhm_dsl.codegen.names import symbol_prefix
         from iswhm_dsl.tables.layout import build_tables, circuit_of, first_difference
 
         model = ctx.model
@@ -186,11 +187,11 @@ class TablesCheck(Check):
             if diff:
                 out.append(self.finding("ISW707", f"{tpath.name}: {diff} (tables / certified circuit on "
                                         f"{parsed.target.name})",
-                                        Location(span=_row_span(tpath, text, prefix, diff), file=str(tpath),
+                                        Location(span=_row_span(tpath, text, symbol_prefix(prefix, parsed.target.name), diff), file=str(tpath),
                                                  table_row=_row(diff)),
                                         "regenerate with `iswhm tables`; never edit generated tables"))
             else:                      # the parameters are the circuit's: the lookup words must be theirs
-                out += [self.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, prefix, p),
+                out += [self.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, symbol_prefix(prefix, parsed.target.name), p),
                                                                              file=str(tpath), table_row=_row(p)),
                                      "regenerate with `iswhm tables`; never edit generated tables")
                         for p in read_tables_c.lookup_word_problems(parsed)[:5]]

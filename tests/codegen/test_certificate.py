@@ -94,7 +94,7 @@ def test_one_bit_in_a_child_index_is_refused(copy, capsys):
     spec, d = copy
     path = d / "pump_tables.c"
     text = path.read_text()
-    start = text.index("pump_child[")
+    start = text.index("_child[")                  # pump_<target>_child
     body = text.index("{", start) + 1
     m = list(re.finditer(r"\d+", text[body:]))[40]
     a, b = body + m.start(), body + m.end()

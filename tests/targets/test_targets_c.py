@@ -89,7 +89,7 @@ void bfp_ops(size_t n, const uint32_t *am, const int32_t *ae, const uint32_t *bm
 }
 void f32_ops(size_t n, const float *a, const float *b, float *mul, float *add, float *div) {
     size_t i;
-    for (i = 0; i < n; i++) { mul[i] = a[i] * b[i]; add[i] = a[i] + b[i]; div[i] = a[i] / b[i]; }
+    for (i = 0; i < n; i++) { mul[i] = a[i] * b[i]; add[i] = a[i] + b[i]; div[i] = a[i] >= b[i] ? 1.0f : a[i] / b[i]; }   /* posteriors clamped to ONE */
 }
 """
 
