@@ -122,9 +122,9 @@ def test_first_difference_names_a_one_lsb_change(rover):
 def test_parse_errors_name_the_array(rover):
     t = make(rover)
     text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
-    at = text.index("{", text.index("rover_op[")) + 1
+    at = text.index("{", text.index("_op[")) + 1
     broken = text[:at] + text[at:].replace("0", "x", 1)
-    with pytest.raises(read_tables_c.ParseError, match=r"rover_op row \d+ \(line \d+\)"):
+    with pytest.raises(read_tables_c.ParseError, match=r"rover_\w+_op row \d+ \(line \d+\)"):
         read_tables_c.parse_tables_c(broken)
     with pytest.raises(read_tables_c.ParseError, match="banner"):
         read_tables_c.parse_tables_c("int x;")
