@@ -13,6 +13,7 @@ from iswhm_dsl.infer.query import compile_model
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.loader import load
 from iswhm_dsl.codegen import header, read_tables_c, tables_c
+from iswhm_dsl.codegen.names import symbol_prefix
 from iswhm_dsl.tables.emulate import clamps_of
 from iswhm_dsl.tables.layout import (
     CIRCUIT_ONLY,
@@ -254,8 +255,8 @@ def test_a_flipped_bit_in_a_derived_array_is_refused_with_its_row(rover, array):
     t = make(rover, "bfp32")
     text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     row = len(getattr(t, array)) // 2
-    bad = _flip_row(text, f"{t.model}_{array}", row, 0)
-    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_{array} row {row}:"):
+    bad = _flip_row(text, f"{symbol_prefix(t.model, t.target.name)}_{array}", row, 0)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{symbol_prefix(t.model, t.target.name)}_{array} row {row}:"):
         read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
@@ -265,8 +266,8 @@ def test_a_flipped_bit_in_a_lookup_word_is_refused_with_its_row(rover, target, a
     t = make(rover, target)
     text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
     row = len(getattr(t, array)) // 2
-    bad = _flip_row(text, f"{t.model}_{array}", row, 3)
-    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_{array} row {row}:"):
+    bad = _flip_row(text, f"{symbol_prefix(t.model, t.target.name)}_{array}", row, 3)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{symbol_prefix(t.model, t.target.name)}_{array} row {row}:"):
         read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
@@ -390,8 +391,8 @@ def test_a_flipped_guard_entry_is_refused_with_its_row(rover):
         row += (1 + len(view)) if t.op[i] == Op.MUL and len(view) >= 2 else 0
     assert t.dn_vc[row] == t.v_layout().slot[lam]
     text = tables_c.render_tables_c(t, {"model": t.model, "target": t.target.name})
-    bad = _flip_row(text, f"{t.model}_dn_vc", row, 1)
-    with pytest.raises(read_tables_c.ParseError, match=rf"{t.model}_dn_vc row {row}:"):
+    bad = _flip_row(text, f"{symbol_prefix(t.model, t.target.name)}_dn_vc", row, 1)
+    with pytest.raises(read_tables_c.ParseError, match=rf"{symbol_prefix(t.model, t.target.name)}_dn_vc row {row}:"):
         read_tables_c.parse_tables_c(bad, t.var_names, t.var_states)
 
 
