@@ -32,7 +32,7 @@ CFLAGS = ("-std=c99", "-mcpu=arm7tdmi", "-ffreestanding", "-Wall", "-Wextra", "-
 # and float32's are larger inlined bodies or calls, where -O2 only grows the code (bfp32: +3.4 KB, no faster).
 OPT_LEVEL = {"q15": "-O2", "q31": "-O2"}
 DEFAULT_OPT = "-Os"
-_TARGET = re.compile(r'#define ISWHM_TARGET "(\w+)')
+_TARGET = re.compile(r'#define \w+_TARGET "(\w+)')
 
 
 def cflags_for(files: dict[str, str]) -> tuple[str, ...]:
@@ -62,9 +62,9 @@ def object_sizes(obj: Path) -> dict[str, int]:
 
 
 def build_sizes(src_dir: Path, model: str, thumb: bool, work: Path, flags: tuple[str, ...]) -> dict[str, int]:
-    """Summed sections of the tables and evaluator objects."""
+    """Summed sections of every generated object: tables, evaluator, preprocessing, telemetry."""
     total = {".text": 0, ".rodata": 0, ".data": 0, ".bss": 0}
-    for name in (f"{model}_tables.c", "iswhm_eval.c"):
+    for name in sorted(p.name for p in src_dir.glob("*.c")):
         obj = work / (name + (".thumb" if thumb else ".arm") + ".o")
         _run([GCC, *flags, *(["-mthumb"] if thumb else []), f"-I{src_dir}", "-c", str(src_dir / name),
               "-o", str(obj)])

@@ -78,6 +78,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     from iswhm_dsl.ac import serialize
     from iswhm_dsl.infer.query import compile_model
     from iswhm_dsl.codegen import certificate, header, tables_c, telemetry
+    from iswhm_dsl.codegen.names import model_name_of
     from iswhm_dsl.tables.emulate import clamps_of
     from iswhm_dsl.tables.layout import build_tables
     from iswhm_dsl.verify.analysis import bounds
@@ -101,7 +102,7 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     options = VerifyOptions(seed=seed, extra=extra)
     report = default_pipeline().run(VerifyContext(model, options, spec_path=spec_path, circuit=circuit),
                                     progress=prefetch.wait, reuse=reusable_results(prior, model, spec_path, options))
-    tables = build_tables(circuit, target, model.name or "model", clamps_of(model), health,
+    tables = build_tables(circuit, target, model_name_of(model.name, spec_path), clamps_of(model), health,
                           tb.floor_raw if target.has_floor else 0, derivatives)
     meta = {"model": tables.model, "target": target.name,
             "spec_sha256": certificate.sha256(certificate.normalised_spec(model)),
@@ -115,13 +116,16 @@ def build_artifacts(model, spec_path: str, target, eps: Fraction | None = DEFAUL
     if pp_plan.vars:
         files.update(preprocess_c.render(pp_plan))
     files[f"{tables.model}.circuit.json"] = circuit_json
-    sizes = tables.sizes()
+    from iswhm_dsl.codegen.footprint import footprint   # the whole on-board footprint, not the tables alone
+
+    sizes = footprint(tables, pp_plan, layout)
     options = {"target": target.name, "target_error": None if eps is None else str(eps),
                "floor": None if floor is None else str(floor), "telemetry_bits": int(telemetry_bits),
                "bounds_search": int(bounds_search), "seed": int(seed), "derivatives": derivatives}
     cert = certificate.build(model, tables, circuit_json, files, report, tb, layout.to_dict(), eps,
                              {"ram_bytes": sizes["ram_total"], "flash_bytes": sizes["flash_total"],
                               "ram": sizes["ram"], "flash": sizes["flash"], "method": "table bytes computed from "
-                              "the C types (docs/tables.md); `iswhm tables --report` measures the ARM build"}, options)
+                              "the C types: evaluator, evidence preprocessing, telemetry (docs/tables.md); `iswhm tables --report` "
+                              "measures the ARM build"}, options)
     files[f"{tables.model}.cert.json"] = cert
     return Artifacts(files, tables, tb, report, model, layout, eps)

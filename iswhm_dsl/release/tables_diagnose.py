@@ -19,6 +19,7 @@ HINT = "regenerate with `iswhm tables`; never edit generated tables"
 def explain(check, ctx: VerifyContext, tpath: Path, text: str, hpath: Path, header: str | None, art) -> list[Finding]:
     from iswhm_dsl.ac import serialize
     from iswhm_dsl.codegen import read_tables_c
+    from iswhm_dsl.codegen.names import symbol_prefix
     from iswhm_dsl.tables.layout import circuit_of, first_difference
 
     model = ctx.model
@@ -38,13 +39,14 @@ def explain(check, ctx: VerifyContext, tpath: Path, text: str, hpath: Path, head
         return [check.finding("ISW707", f"{tpath.name}: the tables are for {parsed.target.name}, the rebuild for "
                               f"{art.tables.target.name}", _at(tpath), HINT)]
     out: list[Finding] = []
+    arrays = symbol_prefix(prefix, parsed.target.name)        # the tables' array names carry the target too
     diff = first_difference(parsed, art.tables)
     if diff:
         out.append(check.finding("ISW707", f"{tpath.name}: {diff} (shipped tables / rebuilt tables on "
-                                 f"{parsed.target.name})", Location(span=_row_span(tpath, text, prefix, diff),
+                                 f"{parsed.target.name})", Location(span=_row_span(tpath, text, arrays, diff),
                                                                     file=str(tpath), table_row=_row(diff)), HINT))
     else:
-        out += [check.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, prefix, p),
+        out += [check.finding("ISW707", f"{tpath.name}: {p}", Location(span=_row_span(tpath, text, arrays, p),
                                                                      file=str(tpath), table_row=_row(p)), HINT)
                 for p in read_tables_c.lookup_word_problems(parsed)[:5]]
     rebuilt_circuit = serialize.from_json(art.files[f"{prefix}.circuit.json"], "<rebuilt>")

@@ -257,7 +257,8 @@ def analyse(circuit: Circuit, target: Target, variables, eps: Fraction | None = 
         cert = Fraction(floor) if floor is not None else max(p_mins, default=Fraction(0))
         out = [SlotBound(v, s, x, min(Fraction(1), up(r + underflow_extra(target, counts, x, cert))), p)
                for (v, s, x), r, p in zip(slots, rel, p_mins)]
-        tb = TargetBounds(target, out, eps, cert, 0, counts=counts, underflow_ok=False)
+        raw = target.floor_raw_of(cert) if target.has_floor else 0     # float32: the runtime flags f < cert
+        tb = TargetBounds(target, out, eps, cert, raw, counts=counts, underflow_ok=False)
     if eps is not None:
         tb.achievable = all(s.bound <= Fraction(eps) for s in out)
     return tb

@@ -9,8 +9,8 @@ lower bound on every nonzero exact value (mul: product, add: minimum) and checks
 range (and the bfp32 exponent range). When float32 can underflow, every operation also gets an
 absolute error <= 2^-150 (half the smallest subnormal), propagated like ProbLP's absolute rule, and
 the posterior bound then needs a floor: the P(e) at which those terms add <= 1/1024 of the relative
-bound (about 1e-35 on the rover). The float32 runtime flags only f = 0, so that floor is reported, not
-enforced.
+bound (about 1e-35 on the rover). The float32 runtime flags f below that floor (``floor_raw``: the bits
+of the least binary32 value >= it), so no posterior outside the bound goes unflagged.
 """
 from __future__ import annotations
 
