@@ -146,7 +146,7 @@ CASES = [
     ("reserved_param", A + MOD.replace("params: {p: null, q: 1}", "params: {p: null, index: 1}") +
      "instances:\n  i: {module: m, args: {p: 1}, ports: {src: A}}\n", "E102", "index", 0, True, "reserved"),
     ("index_without_count", A + MOD.replace("states: [on, off]", "states: [on, 'off${index}']") +
-     "instances:\n  i: {module: m, args: {p: 1}, ports: {src: A}}\n", "E154", "'off${index}'", 0, True,
+     "instances:\n  i: {module: m, args: {p: 1}, ports: {src: A}}\n", "E154", "i: {module", 0, True,
      "${index}"),
     ("module_recursion", "modules:\n  a:\n    instances:\n      x: {module: b}\n  b:\n    instances:\n"
      "      y: {module: a}\ninstances:\n  top: {module: a}\n", "E158", "a}", 0, True, "a -> b -> a"),

@@ -139,6 +139,8 @@ def test_index_outside_count_says_add_count(tmp_path, capsys):
     top.write_text("iswhm: 1\nmodel: top\nimport:\n  lib: lib.yaml\ninstances:\n  a:\n    module: lib.m\n")
     status, _, err = run(capsys, "check", top)
     assert status == 2 and "error[E154]" in err and "count" in err and "params" not in err
+    # located at the instance that lacks count (top.yaml, line 6: "  a:"), naming where the module uses it
+    assert f"{top}:6:" in err and "lib.yaml:6:" in err
 
 
 def test_convert_json_names_the_output_and_its_losses(tmp_path, capsys):

@@ -81,7 +81,7 @@ def instance_count(node: DMap, what: str) -> int | None:
 def instance_copy(body: DMap, file: FileScope, mod_ref: str, inst: str, env: dict[str, DNode],
                   bindings: dict[str, str], key_span: Span) -> tuple[DMap, Scope]:
     """One copy of a module's body with ``env`` substituted, and the scope its names resolve in."""
-    sections = {k: substitute(v, env, mod_ref) for k, v in body.items.items()
+    sections = {k: substitute(v, env, mod_ref, key_span) for k, v in body.items.items()
                 if k in ("variables", "instances", "rules")}
     sub_body = DMap(sections, body.span, {k: body.key_span(k) for k in sections})
     inner = Scope(inst + ".", inst, file, mod_ref, dict(bindings))
@@ -102,13 +102,21 @@ def instance_copy(body: DMap, file: FileScope, mod_ref: str, inst: str, env: dic
     return sub_body, inner
 
 
-def substitute(node: DNode, env: dict[str, DNode], module: str) -> DNode:
-    """A copy of ``node`` with ``${name}`` replaced in every scalar and key (explicit stack)."""
+def substitute(node: DNode, env: dict[str, DNode], module: str, instance: Span | None = None) -> DNode:
+    """A copy of ``node`` with ``${name}`` replaced in every scalar and key (explicit stack). ``instance``:
+    where the instance being copied is declared (an unknown ``${index}`` is that instance's fault)."""
 
     def text_of(name: str, span: Span) -> str:
         if name not in env:
+            if name == "index" and instance is not None:
+                used = f" (used at {span.path}:{span.line}:{span.col})" if span is not None and span.line else ""
+                raise SpecError.at("E154", f"module {module!r} uses ${{index}}{used}, which this instance does not "
+                                   "define", instance, "${index} is defined only in instances with 'count: N': add "
+                                   "count to this instance")
             raise SpecError.at("E154", f"unknown parameter ${{{name}}} in module {module!r}", span,
-                               did_you_mean(name, env) or ("${index} is defined only in instances with 'count: N': add count to the instance that uses this module" if name == "index" else "declare it under 'params:'"))
+                               did_you_mean(name, env) or ("${index} is defined only in instances with 'count: N': "
+                                                           "add count to the instance that uses this module"
+                                                           if name == "index" else "declare it under 'params:'"))
         value = env[name]
         if not isinstance(value, DScalar):
             raise SpecError.at("E102", f"argument {name!r} is {describe(value)}; it can only replace a whole "
