@@ -161,3 +161,13 @@ def test_demo_json_lists_every_bundled_spec(capsys):
     assert [s["path"] for s in doc["specs"]] == [str(p) for p in paths]
     for entry, path in zip(doc["specs"], paths):
         assert entry["ok"] and entry["variables"] == len(load(path))
+
+
+def test_unbound_port_hint_in_iswhm_syntax(tmp_path, capsys):
+    spec = tmp_path / "a.iswhm"
+    spec.write_text("module m() ports (src) {\n    variable x : SENSOR { on, off } given src cpt {\n"
+                    "        default : [0.5, 0.5]\n    }\n}\nvariable A : HEALTH { on, off } prior [0.5, 0.5]\n"
+                    "instance i = m()\n")
+    status, _, err = run(capsys, "check", spec)
+    assert status == 2 and "error[E153]" in err
+    assert "ports (src = <variable>)" in err and "ports: {" not in err

@@ -62,7 +62,9 @@ def port_bindings(body: DMap, node: DMap, what: str, mod_ref: str, key_span: Spa
         if port not in bindings:
             raise SpecError.at("E153", f"port {port!r} of module {mod_ref!r} is not bound in {what}",
                                node.key_span("ports") if "ports" in node else key_span,
-                               f"add ports: {{{port}: <variable>}}")
+                               f"add ports ({port} = <variable>) after the module's arguments"
+                               if key_span.path and key_span.path.endswith(".iswhm")
+                               else f"add ports: {{{port}: <variable>}}")
     return bindings
 
 
