@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from iswhm_dsl import __version__
+from iswhm_dsl import __version__, loader
 from iswhm_dsl.commands import (campaign, check, compile, convert, demo, init, model_campaign, query, replay, report,
                                 schedule, show, simulate, stats, tables, testcases, verify)
 from iswhm_dsl.errors import IswhmError
@@ -25,6 +25,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for module in COMMANDS:
         module.register(sub)
+    for name, command in sub.choices.items():   # every command that loads specs (schedule reads OIL only)
+        if name != "schedule":
+            command.add_argument("--allow-outside-imports", action="store_true",
+                                 help="let spec imports resolve outside the spec's directory tree")
     return parser
 
 
@@ -34,6 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    loader.ALLOW_OUTSIDE_IMPORTS.set(bool(getattr(args, "allow_outside_imports", False)))
     try:
         return int(args.func(args) or 0)
     except IswhmError as exc:

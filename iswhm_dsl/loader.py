@@ -5,9 +5,16 @@
 the files it imports (relative to ``path``); a foreign format exposes ``parse(text, path) -> Model``.
 A writable format also exposes ``write(model) -> str``. Files are read through
 :func:`iswhm_dsl.io.read_text` (size limit, gzip, CRLF).
+
+Imports are confined: an imported file must resolve (after symlinks) to a ``.yaml``/``.yml``/
+``.iswhm`` file inside the directory tree of the spec being loaded, unless outside imports are
+allowed (``--allow-outside-imports``; :data:`ALLOW_OUTSIDE_IMPORTS`). Even then a file that is not
+spec source is never read, so no diagnostic can quote it (a link to ``/proc/self/environ`` would
+print a CI job's secrets).
 """
 from __future__ import annotations
 
+import contextvars
 import importlib
 import os
 
@@ -48,32 +55,60 @@ def format_of(path: str | os.PathLike) -> str:
     return ext
 
 
+# set by the command line's --allow-outside-imports; an explicit argument to load/parse wins
+ALLOW_OUTSIDE_IMPORTS: contextvars.ContextVar[bool] = contextvars.ContextVar("allow_outside_imports", default=False)
+SPEC_EXTENSIONS = (".yaml", ".yml", ".iswhm")
+
+
 def _module(ext: str):
     return importlib.import_module(FORMATS[ext])
 
 
-def parse(text: str, path: str, fmt: str | None = None) -> Model:
+def parse(text: str, path: str, fmt: str | None = None, allow_outside_imports: bool | None = None) -> Model:
     """Parse model text; ``fmt`` is an extension such as ``.bif`` (default: from ``path``)."""
     module = _module(fmt or format_of(path))
     if hasattr(module, "parse_doc"):
-        return elaborate(module.parse_doc(text, path), path, read_doc)
+        return elaborate(module.parse_doc(text, path), path, ImportReader(path, allow_outside_imports))
     return module.parse(text, path)
 
 
-def read_doc(path: str, span: Span | None) -> DMap:
-    """The document of a spec file that another spec imports; ``span`` is where it is imported."""
-    ext = _extension(path)
-    if ext not in FORMATS or not hasattr(_module(ext), "parse_doc"):
-        raise SpecError.at("E155", f"cannot import {os.path.basename(path)!r}: imports must be .yaml, .yml or "
-                           ".iswhm files", span)
-    return _module(ext).parse_doc(read_text(path), path)
+class ImportReader:
+    """Reads the documents a spec imports, confined to the spec's directory tree (symlinks resolved)."""
+
+    def __init__(self, spec_path: str, allow_outside: bool | None = None) -> None:
+        self.root = os.path.realpath(os.path.dirname(os.path.abspath(spec_path)) if spec_path else os.getcwd())
+        self.allow_outside = ALLOW_OUTSIDE_IMPORTS.get() if allow_outside is None else allow_outside
+
+    def __call__(self, path: str, span: Span | None) -> DMap:
+        return read_doc(path, span, None if self.allow_outside else self.root)
 
 
-def load(path: str | os.PathLike, check: bool = True) -> Model:
+def read_doc(path: str, span: Span | None, root: str | None = None) -> DMap:
+    """The document of a spec file that another spec imports; ``span`` is where it is imported. The
+    file must resolve to spec source (by extension, after symlinks) and, with ``root``, lie inside it."""
+    real = os.path.realpath(path)
+    name = os.path.basename(path)
+    if _extension(path) not in SPEC_EXTENSIONS or _extension(real) not in SPEC_EXTENSIONS:
+        via = "" if _extension(path) not in SPEC_EXTENSIONS else " (it is a symbolic link to another kind of file)"
+        raise SpecError.at("E155", f"cannot import {name!r}{via}: imports must be .yaml, .yml or .iswhm files",
+                           span)
+    if root is not None and os.path.commonpath([root, real]) != root:
+        raise SpecError.at("E155", f"cannot import {name!r}: it resolves to {real}, outside the directory tree "
+                           f"of the importing spec ({root})", span,
+                           "keep imported files beside the spec, or pass --allow-outside-imports")
+    return _module(_extension(real)).parse_doc(read_text(path), path)
+
+
+def load(path: str | os.PathLike, check: bool = True, allow_outside_imports: bool | None = None) -> Model:
     """Read and validate a model file of any supported format."""
     p = os.fspath(path)
     ext = format_of(p)
-    model = parse(read_text(p), p, ext)
+    if _extension(os.path.realpath(p)) not in FORMATS:
+        raise SpecError.at("E003", "is a symbolic link to a file that is not a model file", Span(p),
+                           "give the path of the model file itself")
+    model = parse(read_text(p), p, ext, allow_outside_imports)
+    if not model.variables:     # nothing to compile, verify or ship: unusable input, not a broken model
+        raise SpecError([d for d in model.problems() if d.code == "E212"])
     return model.check() if check else model
 
 

@@ -19,6 +19,21 @@ import numpy as np
 from iswhm_dsl.errors import Diagnostic, Span, SpecError, error
 
 
+def text_problem(text: str) -> str | None:
+    """What makes ``text`` unusable as a name, state or description, or None when it is fine.
+
+    A lone surrogate (from an escape such as ``"\\ud800"``) cannot be encoded as UTF-8, so every
+    later print or write would fail; NUL and the other control characters (tab and newline aside)
+    cannot be written to XMLBIF, BIF or C, and CR would not survive the reader's line-end rule."""
+    for i, ch in enumerate(text):
+        code = ord(ch)
+        if 0xD800 <= code <= 0xDFFF:
+            return f"a lone surrogate U+{code:04X} (character {i + 1})"
+        if (code < 0x20 and ch not in "\t\n") or code == 0x7F:
+            return f"the control character U+{code:04X} (character {i + 1})"
+    return None
+
+
 class Kind(enum.Enum):
     """Node kinds of the paper's section 3."""
 
@@ -185,9 +200,17 @@ class Model:
     def problems(self) -> list[Diagnostic]:
         """Every violated invariant, in declaration order (empty when the model is valid)."""
         out: list[Diagnostic] = []
+        if not self.variables:
+            out.append(error("E212", "the model has no variables", Span(self.source or "<model>", 1, 1),
+                             "a file of modules only is imported by a spec, not used on its own"))
+        bad = text_problem(self.description) or text_problem(self.name)
+        if bad:
+            out.append(error("E210", f"the model's name or description holds {bad}", Span(self.source or "<model>", 1, 1)))
         seen: dict[str, Variable] = {}
         for v in self.variables:
-            if not v.name or any(c.isspace() for c in v.name):
+            if text_problem(v.name):
+                out.append(error("E210", f"variable name {v.name!r} holds {text_problem(v.name)}", v.span))
+            elif not v.name or any(c.isspace() for c in v.name):
                 out.append(error("E210", f"invalid variable name {v.name!r}", v.span,
                                  "names are non-empty and contain no white space"))
             if v.name in seen:
@@ -212,8 +235,13 @@ class Model:
         dup = sorted({s for s in v.states if v.states.count(s) > 1})
         if dup:
             out.append(error("E201", f"variable {v.name!r} lists state {dup[0]!r} twice", v.span))
+        if text_problem(v.description or ""):
+            out.append(error("E210", f"the description of {v.name!r} holds {text_problem(v.description)}", v.span))
         for s in v.states:
-            if not s or any(c.isspace() for c in s):
+            if text_problem(s):
+                out.append(error("E210", f"variable {v.name!r} has a state name {s!r} holding {text_problem(s)}",
+                                 v.span))
+            elif not s or any(c.isspace() for c in s):
                 out.append(error("E210", f"variable {v.name!r} has an invalid state name {s!r}", v.span))
         if v.name in v.parents or len(set(v.parents)) != len(v.parents):
             out.append(error("E208", f"variable {v.name!r} lists itself or one parent twice as a parent",

@@ -41,3 +41,24 @@ def unit_fraction_arg(text: str) -> Fraction:
     if not (0 < value <= 1):
         raise argparse.ArgumentTypeError(f"must be in (0, 1]: {text}")
     return value
+
+
+MAX_INT_DIGITS = 18
+_ASCII_DIGITS = frozenset("0123456789")
+
+
+def whole_number(text: str, max_digits: int = MAX_INT_DIGITS) -> int | None:
+    """The value of a plain ASCII decimal integer text of at most ``max_digits`` digits, else None.
+
+    ``str.isdigit`` accepts ``"²"`` and other Unicode digits that :func:`int` refuses, and :func:`int`
+    raises on texts over 4,300 digits; every integer a spec or model file holds goes through here."""
+    t = text.strip()
+    if not t or len(t) > max_digits or not set(t) <= _ASCII_DIGITS:
+        return None
+    return int(t)
+
+
+def has_digits_only(text: str) -> bool:
+    """True for a non-empty text of ASCII digits (any length; no value is built)."""
+    t = text.strip()
+    return bool(t) and set(t) <= _ASCII_DIGITS

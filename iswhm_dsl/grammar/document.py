@@ -7,11 +7,13 @@ this tree and never needs to know which syntax it came from.
 """
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Iterator, Union
 
 from iswhm_dsl.errors import Span, SpecError
+from iswhm_dsl.model import text_problem
 
 
 @dataclass
@@ -92,9 +94,18 @@ def expect_str(node: DNode, what: str) -> str:
     return scalar.text
 
 
+MAX_NUMBER_CHARS = 400
+_EXPONENT = re.compile(r"[eE]([+-]?[0-9]+)")
+
+
 def parse_fraction(text: str, span: Span, what: str = "probability") -> Fraction:
     """Exact value of a decimal (``0.1`` is 1/10, ``1e-5`` is 1/100000) or a ratio (``1/3``)."""
     cleaned = text.strip()
+    exponent = _EXPONENT.search(cleaned)
+    if len(cleaned) > MAX_NUMBER_CHARS or exponent and len(exponent.group(1).lstrip("+-0")) > 4:
+        shown = cleaned[:40] + ("..." if len(cleaned) > 40 else "")
+        raise SpecError.at("E107", f"{what} {shown!r} is not a usable number (more than {MAX_NUMBER_CHARS} "
+                           "characters or an exponent beyond ±9999)", span)
     try:
         if not cleaned or cleaned.lower() in ("nan", "inf", "-inf", "+inf", "infinity"):
             raise ValueError(cleaned)
@@ -120,3 +131,25 @@ def check_keys(node: DMap, allowed: set[str] | frozenset[str], what: str) -> Non
             close = difflib.get_close_matches(key, sorted(allowed), n=1)
             hint = f"did you mean {close[0]!r}?" if close else "allowed: " + ", ".join(sorted(allowed))
             raise SpecError.at("E103", f"unknown key {key!r} in {what}", node.key_span(key), hint)
+
+
+def check_texts(doc: DNode, code: str = "E108") -> None:
+    """Refuse any key or scalar holding a lone surrogate, NUL or another control character (an
+    escape such as ``"\\ud800"`` or ``"\\0"`` can put one there), at the span of the offending text."""
+    stack: list[DNode] = [doc]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, DScalar):
+            problem = text_problem(node.text)
+            if problem:
+                raise SpecError.at(code, f"text {node.text[:40]!r} holds {problem}", node.span,
+                                   "names, states and descriptions are printable text")
+        elif isinstance(node, DSeq):
+            stack.extend(reversed(node.items))
+        else:
+            for key in reversed(list(node.items)):
+                problem = text_problem(key)
+                if problem:
+                    raise SpecError.at(code, f"key {key[:40]!r} holds {problem}", node.key_span(key),
+                                       "names, states and descriptions are printable text")
+                stack.append(node.items[key])

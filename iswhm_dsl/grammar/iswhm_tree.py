@@ -32,6 +32,9 @@ def unquote(token: str, span: Span) -> str:
             code = int(hex_text, 16)
             if code > 0x10FFFF:
                 raise SpecError.at("E111", f"escape {m.group(0)!r} is beyond U+10FFFF", span)
+            if 0xD800 <= code <= 0xDFFF:
+                raise SpecError.at("E111", f"escape {m.group(0)!r} is a lone surrogate, which is not a character",
+                                   span, "write the character itself, or the \\U escape of its code point")
             return chr(code)
         char = m.group(4)
         if char in _SIMPLE_ESCAPES:

@@ -13,7 +13,7 @@ from lark.exceptions import UnexpectedInput, VisitError
 
 from iswhm_dsl.errors import IswhmError, Span, SpecError
 from iswhm_dsl.grammar import iswhm_writer
-from iswhm_dsl.grammar.document import DMap
+from iswhm_dsl.grammar.document import DMap, check_texts
 from iswhm_dsl.grammar.iswhm_grammar import parser
 from iswhm_dsl.grammar.iswhm_syntax_errors import syntax_error
 from iswhm_dsl.grammar.iswhm_tree import ToDocument
@@ -28,13 +28,15 @@ def parse_doc(text: str, path: str) -> DMap:
                            f"{MAX_CHARS}", Span(path), "split it into files that import each other")
     try:
         tree = parser().parse(text)
-        return ToDocument(path, text).transform(tree)
+        doc = ToDocument(path, text).transform(tree)
     except UnexpectedInput as exc:
         raise syntax_error(exc, text, path) from None
     except VisitError as exc:
         if isinstance(exc.orig_exc, IswhmError):
             raise exc.orig_exc from None
         raise
+    check_texts(doc, "E111")
+    return doc
 
 
 def write(model) -> str:

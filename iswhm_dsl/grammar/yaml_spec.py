@@ -13,7 +13,7 @@ from yaml.events import AliasEvent
 from yaml.nodes import MappingNode, Node, ScalarNode, SequenceNode
 
 from iswhm_dsl.errors import Span, SpecError
-from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq
+from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq, check_texts
 
 MAX_BYTES = 8 * 1024 * 1024
 MAX_DEPTH = 100
@@ -283,6 +283,7 @@ def parse_doc(text: str, path: str) -> DMap:
     if root is None:
         return DMap({}, Span(path, 1, 1), {})
     doc = to_document(root, path)
+    check_texts(doc)
     if not isinstance(doc, DMap):
         raise SpecError.at("E102", "a spec must be a mapping of keys such as 'model:' and 'variables:'",
                            doc.span)

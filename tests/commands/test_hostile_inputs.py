@@ -78,9 +78,14 @@ def test_lone_surrogate_state_is_refused_in_yaml(tmp_path, command):
     refused(iswhm(command, "s.yaml", cwd=tmp_path), "E108", "s.yaml:3")
 
 
-def test_lone_surrogate_and_nul_escapes_are_e111_in_iswhm(tmp_path):
-    (tmp_path / "s.iswhm").write_text('variables {\n  A { states ["\\ud800", off] prior [0.5, 0.5] }\n}\n')
-    refused(iswhm("check", "s.iswhm", cwd=tmp_path), "E111", "s.iswhm:2")
+@pytest.mark.parametrize("text,line", [
+    ('variable A : STATUS { "\\ud800", off }\n    prior [0.5, 0.5]\n', 1),
+    ('description "a\\0b"\nvariable A : STATUS { a, off }\n    prior [0.5, 0.5]\n', 1),
+    ('variable A : STATUS { a, off }\n    description "x\\u0007"\n    prior [0.5, 0.5]\n', 2),
+])
+def test_lone_surrogate_and_nul_escapes_are_e111_in_iswhm(tmp_path, text, line):
+    (tmp_path / "s.iswhm").write_text(text)
+    refused(iswhm("check", "s.iswhm", cwd=tmp_path), "E111", f"s.iswhm:{line}")
 
 
 def test_nul_in_a_yaml_description_is_refused(tmp_path):
@@ -89,7 +94,7 @@ def test_nul_in_a_yaml_description_is_refused(tmp_path):
 
 
 @pytest.mark.parametrize("name,text", [("empty.bif", ""), ("empty.yaml", "variables: {}\n")])
-@pytest.mark.parametrize("command", [["verify", "--target", "q31"], ["tables", "--target", "q31", "-o", "out"]])
+@pytest.mark.parametrize("command", [["verify", "--bits", "q31"], ["tables", "--target", "q31", "-o", "out"]])
 def test_empty_model_is_refused(tmp_path, name, text, command):
     (tmp_path / name).write_text(text)
     proc = iswhm(command[0], name, *command[1:], cwd=tmp_path)
@@ -140,7 +145,7 @@ def test_convert_never_writes_what_cannot_be_read_back(tmp_path, src, text, out)
     assert not (tmp_path / out).exists()
 
 
-@pytest.mark.parametrize("args", [["verify", "ok.yaml", "--target", "q31", "--circuit", "fifo.ac.json"],
+@pytest.mark.parametrize("args", [["verify", "ok.yaml", "--bits", "q31", "--circuit", "fifo.ac.json"],
                                   ["compile", "fifo.yaml", "-o", "x.ac.json"],
                                   ["convert", "fifo.bif", "-o", "x.yaml"],
                                   ["query", "ok.yaml", "--circuit", "fifo.ac.json"]])

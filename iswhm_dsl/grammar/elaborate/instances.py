@@ -9,6 +9,7 @@ from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq, describe, exp
 from iswhm_dsl.grammar.elaborate.schema import MAX_COUNT
 from iswhm_dsl.grammar.elaborate.scope import FileScope, Ref, Scope
 from iswhm_dsl.grammar.elaborate.values import as_section, did_you_mean, name_text
+from iswhm_dsl.numbers import whole_number
 
 _PLACEHOLDER = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)\}")
 
@@ -72,10 +73,12 @@ def instance_count(node: DMap, what: str) -> int | None:
         return None
     cnode = expect_scalar(node.items["count"], f"count of {what}")
     text = cnode.text.strip()
-    if cnode.quoted or not text.isdigit() or not 1 <= int(text) <= MAX_COUNT:
+    value = None if cnode.quoted else whole_number(text)
+    if value is None or not 1 <= value <= MAX_COUNT:
+        shown = text if len(text) <= 40 else text[:40] + f"... ({len(text)} characters)"
         raise SpecError.at("E163", f"count of {what} must be a whole number from 1 to {MAX_COUNT}, "
-                           f"found {cnode.text!r}", cnode.span)
-    return int(text)
+                           f"found {shown!r}", cnode.span)
+    return value
 
 
 def instance_copy(body: DMap, file: FileScope, mod_ref: str, inst: str, env: dict[str, DNode],
@@ -94,7 +97,7 @@ def instance_copy(body: DMap, file: FileScope, mod_ref: str, inst: str, env: dic
             sub_count = sections["instances"].items[sub]
             if isinstance(sub_count, DMap) and isinstance(sub_count.get("count"), DScalar):
                 txt = sub_count.items["count"].text.strip()
-                inner.subs[sub] = int(txt) if txt.isdigit() else None
+                inner.subs[sub] = whole_number(txt)
     clash = sorted(set(bindings) & inner.locals)
     if clash:
         raise SpecError.at("E154", f"module {mod_ref!r} uses {clash[0]!r} both as a port and as a "

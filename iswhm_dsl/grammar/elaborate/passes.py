@@ -29,6 +29,7 @@ from iswhm_dsl.grammar.elaborate.schema import (MAX_IMPORT_DEPTH, MAX_MODULE_DEP
 from iswhm_dsl.grammar.elaborate.scope import FileScope, Pending, PendingRule, PendingVar, Ref, Scope
 from iswhm_dsl.grammar.elaborate.values import as_section, declared_telemetry_bits, did_you_mean, expect_number, name_text
 from iswhm_dsl.model import Model, normalise_rows
+from iswhm_dsl.numbers import whole_number
 
 # path of an imported spec file, span of its import -> its document tree
 ReadDoc = Callable[[str, Span | None], DMap]
@@ -177,8 +178,8 @@ class Elaborator:
                 ref = sub.items["module"].text.strip()
                 cnode = sub.get("count")
                 copies = 1
-                if isinstance(cnode, DScalar) and cnode.text.strip().isdigit():
-                    copies = int(cnode.text.strip())
+                if isinstance(cnode, DScalar) and whole_number(cnode.text) is not None:
+                    copies = whole_number(cnode.text)
                 try:
                     inner, inner_file, _ = self._lookup_module(ref, sub.span, file)
                 except SpecError:

@@ -11,8 +11,9 @@ from iswhm_dsl.grammar import conditions as C
 from iswhm_dsl.grammar.document import DMap
 from iswhm_dsl.grammar.elaborate.values import did_you_mean
 from iswhm_dsl.model import Kind
+from iswhm_dsl.numbers import whole_number
 
-_HEAD = re.compile(r"([^.\[\]]+)(?:\[(\d+)\])?\Z")
+_HEAD = re.compile(r"([^.\[\]]+)(?:\[([0-9]+)\])?\Z")
 
 
 @dataclass
@@ -63,7 +64,8 @@ class Scope:
         if dot and m and m.group(1) in self.subs:
             count = self.subs[m.group(1)]
             index = m.group(2)
-            if count is None and index is None or count is not None and index is not None and int(index) < count:
+            at = whole_number(index) if index is not None else None
+            if count is None and index is None or count is not None and at is not None and at < count:
                 return Ref(self.prefix + text, text, span, code, what)
             need = "no index" if count is None else f"an index below {count}, e.g. {m.group(1)}[0].x"
             raise SpecError.at(code, f"{what} {text!r}: instance {m.group(1)!r} takes {need}", span)

@@ -18,7 +18,7 @@ from iswhm_dsl.errors import Diagnostic, Span, SpecError, warning
 from iswhm_dsl.grammar.formats._common import (_sums_to_one, apply_meta, number_or_none, pct, peer_number,
                                                rounding_tolerance, rows_to_write, unpct, with_attrs)
 from iswhm_dsl.model import Model, Variable, normalise_rows
-from iswhm_dsl.numbers import format_fraction
+from iswhm_dsl.numbers import format_fraction, whole_number
 
 
 def _evidence_text(ev) -> str:
@@ -119,11 +119,12 @@ def _restore(var: Variable, peer: dict, code: str) -> tuple[Variable, str | None
         for word in text.split():
             r, _, rest = word.partition(":")
             k, _, num = rest.partition(":")
-            value = number_or_none(num) if r.isdigit() and k.isdigit() else None
-            if value is None or int(r) >= len(rows) or int(k) >= len(rows[int(r)]):
+            ri, ki = whole_number(r), whole_number(k)
+            value = number_or_none(num) if ri is not None and ki is not None else None
+            if value is None or ri >= len(rows) or ki >= len(rows[ri]):
                 raise SpecError.at("E310", f"iswhm_exact of {var.name!r}: {word[:40]!r} is not "
                                    "row:column:value inside the table", span)
-            rows[int(r)][int(k)] = value
+            rows[ri][ki] = value
         changes["cpt"] = tuple(tuple(row) for row in rows)
     if "iswhm_states" in peer:
         text, span = peer["iswhm_states"]

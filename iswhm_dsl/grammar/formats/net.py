@@ -274,13 +274,16 @@ def _flatten_numbers(data, span: Span) -> tuple[list[Fraction], list[int]]:
             stack.pop()
         elif isinstance(item, list):
             stack.append(iter(item))
+        elif isinstance(item, str):     # a quoted string: text, even when it reads as a number
+            raise SpecError.at("E310", f"the string {item[:40]!r} in data is not a number", span,
+                               "write the numbers without quotes")
         else:
-            text = item[1] if isinstance(item, tuple) else item
+            text = item[1]
             value = c.number_or_none(text)
             if value is None:
                 raise SpecError.at("E310", f"{text[:40]!r} in data is not a number", span)
             out.append(value)
-            offsets.append(item[2] if isinstance(item, tuple) else -1)
+            offsets.append(item[2])
     return out, offsets
 
 
