@@ -126,7 +126,26 @@ def dumps(model: Model, fmt: str) -> str:
     return writer(fmt)(model)
 
 
+def read_back(text: str, fmt: str, path: str) -> str:
+    """``text`` if the reader of ``fmt`` accepts it as a valid model, else E333 at ``path``: never write a
+    file that its own reader refuses (a NUL in a state name in XMLBIF, an empty model in UAI)."""
+    from iswhm_dsl.errors import IswhmError
+
+    try:
+        model = parse(text, path, fmt, allow_outside_imports=False)
+        if not model.variables:
+            raise SpecError([d for d in model.problems() if d.code == "E212"])
+        model.check()
+    except IswhmError as exc:
+        first = exc.diagnostics[0] if exc.diagnostics else None
+        why = f"{first.code}: {first.message}" if first else str(exc)
+        raise SpecError.at("E333", f"not written: the {fmt} text would not read back ({why})", Span(path),
+                           "rename what the message names, or write another format") from None
+    return text
+
+
 def save(model: Model, path: str | os.PathLike) -> None:
-    """Write a model atomically in the format its extension names."""
+    """Write a model atomically in the format its extension names (refused, E333, if it would not read back)."""
     p = os.fspath(path)
-    atomic_write(p, dumps(model, format_of(p)))
+    fmt = format_of(p)
+    atomic_write(p, read_back(dumps(model, fmt), fmt, p))

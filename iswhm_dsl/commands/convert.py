@@ -35,10 +35,11 @@ def encode(path: str, text: str) -> bytes:
 def run(args: argparse.Namespace) -> int:
     from iswhm_dsl.errors import Span
     from iswhm_dsl.io import atomic_write
-    from iswhm_dsl.loader import format_of, load, writer
+    from iswhm_dsl.loader import format_of, load, read_back, writer
 
     # refuse an unwritable format before reading anything
-    write = writer(format_of(args.output), Span(args.output))
+    fmt = format_of(args.output)
+    write = writer(fmt, Span(args.output))
     model = load(args.input)
     for diag in model.warnings:
         print(diag.format(), file=sys.stderr)
@@ -46,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
     dropped = list(losses(model)) if losses else []
     for diag in dropped:
         print(diag.format(), file=sys.stderr)
-    atomic_write(args.output, encode(args.output, write(model)))
+    atomic_write(args.output, encode(args.output, read_back(write(model), fmt, args.output)))
     if args.json:
         import json
 
