@@ -16,6 +16,7 @@ from typing import Iterable, Sequence
 
 import numpy as np
 
+from iswhm_dsl.ac import size_guard
 from iswhm_dsl.ac.builder import ONE, ZERO, Builder
 from iswhm_dsl.ac.circuit import Circuit, Op
 from iswhm_dsl.ac.pairwise import pair_schedule, predict_ops
@@ -211,6 +212,7 @@ def compile_circuit(model, heuristic: str = "auto", order: Sequence[str] | None 
     """
     pairwise = heuristic == "ops"
     max_set = list(dict.fromkeys(max_vars or ()))
+    size_guard.check_size(model, max_edges) if order is None else None   # refuse hopeless sizes fast
     candidates = _candidates(model, heuristic, order, max_set)
     _guard(candidates[0].prediction, max_edges)
     cpts = [CptCodes(model, v) for v in range(len(model.variables))]

@@ -158,3 +158,38 @@ def test_fifo_inputs_are_refused_without_blocking(tmp_path, args):
     assert time.monotonic() - start < 60
     refused(proc, "E001")
     assert "fifo" in proc.stderr
+
+
+def _grid_bif(n: int) -> str:
+    out = ["network grid {}"] + [f"variable v{i}_{j} {{ type discrete [ 2 ] {{ a, b }}; }}"
+                                 for i in range(n) for j in range(n)]
+    for i in range(n):
+        for j in range(n):
+            ps = ([f"v{i}_{j - 1}"] if j else []) + ([f"v{i - 1}_{j}"] if i else [])
+            out.append(f"probability ( v{i}_{j} | {', '.join(ps)} ) {{ default 0.3, 0.7; }}" if ps
+                       else f"probability ( v{i}_{j} ) {{ table 0.5, 0.5; }}")
+    return "\n".join(out) + "\n"
+
+
+def test_size_guard_refuses_a_60x60_grid_fast_naming_the_spec(tmp_path):
+    from iswhm_dsl.ac.compiler import compile_circuit
+    from iswhm_dsl.errors import CircuitError
+    from iswhm_dsl.loader import load
+
+    (tmp_path / "grid.bif").write_text(_grid_bif(60))
+    model = load(tmp_path / "grid.bif")
+    start = time.process_time()
+    with pytest.raises(CircuitError) as info:
+        compile_circuit(model, max_edges=50_000_000)
+    assert time.process_time() - start < 2.0            # CPU seconds: the load of others does not count
+    assert info.value.code == "E401" and str(info.value).startswith(str(tmp_path / "grid.bif") + ":")
+    refused(iswhm("compile", "grid.bif", "-o", "g.ac.json", cwd=tmp_path), "E401", "grid.bif")
+    assert not (tmp_path / "g.ac.json").exists()
+
+
+def test_size_guard_lets_a_small_grid_compile(tmp_path):
+    from iswhm_dsl.ac.compiler import compile_circuit
+    from iswhm_dsl.loader import load
+
+    (tmp_path / "grid.bif").write_text(_grid_bif(4))
+    assert compile_circuit(load(tmp_path / "grid.bif"), max_edges=50_000_000).n_edges > 0
