@@ -76,5 +76,5 @@ def check_size(model, max_edges: int | None) -> None:
         raise CircuitError.at("E401", f"compile would need more than {cost:,} edges (eliminating "
                               f"{model.variables[v].name!r}), over --max-edges {max_edges:,}",
                               Span(model.source or "<model>"),
-                              "the model's graph is too densely connected for an exact circuit; split it "
+                              "try a different --heuristic; the graph may be too densely connected for an exact circuit: split it "
                               "or raise --max-edges")
