@@ -45,11 +45,11 @@ PGMPY_FAST = {"asia", "cancer", "earthquake", "survey", "sachs", "child"}
 
 
 def spec_models() -> list[Path]:
-    """Every model under specs/ (not scenarios, module libraries, cost tables or OIL)."""
+    """Every model under specs/ (not scenarios, diagnosis cases, module libraries, cost tables or OIL)."""
     out = []
     for path in sorted(SPECS.rglob("*")):
         rel = path.relative_to(SPECS).parts
-        if path.suffix not in (".yaml", ".iswhm") or {"scenarios", "lib", "modules"} & set(rel) \
+        if path.suffix not in (".yaml", ".iswhm") or {"scenarios", "lib", "modules", "cases"} & set(rel) \
                 or "costs" in path.name:
             continue
         out.append(path)

@@ -108,7 +108,11 @@ def test_our_net_output_reads_in_pgmpy(name):
     for var in model:
         cpd = reference.get_cpds(var.name)
         evidence, rows = _pgmpy_rows(cpd)
-        assert [str(s) for s in cpd.state_names[var.name]] == list(var.states)
+        # states a peer cannot take as written (child's "Asy/Patch") get peer identifiers, the real names
+        # travel in iswhm_states; so compare them by position
+        peer_states = [str(s) for s in cpd.state_names[var.name]]
+        assert len(peer_states) == len(var.states)
+        assert all(p == s or not s.isidentifier() for p, s in zip(peer_states, var.states))
         assert evidence == list(var.parents)
         np.testing.assert_allclose(np.array([[float(x) for x in row] for row in var.cpt]), np.array(rows),
                                    rtol=0, atol=1e-12)
