@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 from iswhm_dsl.errors import IswhmError
 
-OPS = {"last": 0, "avg": 1, "min": 2, "max": 3, "rate": 4, "count": 5}
+OPS = {"last": 0, "avg": 1, "min": 2, "max": 3, "rate": 4, "count": 5, "range": 6}
 INT32_MIN, INT32_MAX = -(1 << 31), (1 << 31) - 1
 
 
@@ -79,6 +79,8 @@ def window_value(op: int, buf: list[int], head: int, count: int, size: int, leng
             lo = min(lo, x)
         elif op == 3:
             hi = max(hi, x)
+        elif op == 6:
+            lo, hi = min(lo, x), max(hi, x)
         else:
             acc += x != 0
     if op == 1:
@@ -87,6 +89,8 @@ def window_value(op: int, buf: list[int], head: int, count: int, size: int, leng
         return lo
     if op == 3:
         return hi
+    if op == 6:  # range: max - min, in int64 (it can exceed int32)
+        return hi - lo
     return acc
 
 

@@ -5,7 +5,7 @@ Spec form (YAML; the .iswhm syntax maps onto the same document tree)::
 
     evidence:
       signal: motor_deg.L            # an integer signal (raw NXT units), pushed once per sample
-      window: {rate: 10}             # last (default) | avg N | min N | max N | rate N | count N
+      window: {rate: 10}             # last (default) | avg N | min N | max N | rate N | count N | range N
       thresholds: [-8, 8]            # ascending integers: k thresholds -> k + 1 intervals
       hysteresis: 2                  # optional integer >= 0 (default 0)
       states: [negative, zero, positive]   # the variable's state for each interval (default:
@@ -14,7 +14,8 @@ Spec form (YAML; the .iswhm syntax maps onto the same document tree)::
 Windows are over the last N samples of the signal (a fixed ring buffer): ``avg`` is the mean
 rounded half up (floor((2 sum + n) / 2n)), ``min``/``max`` the extremes, ``rate`` the newest
 minus the oldest of the last N + 1 samples, ``count`` the number of non-zero samples (a duration:
-"touch active for less than 50 ms" is ``count 5`` below a threshold at 10 ms per sample). Fewer
+"touch active for less than 50 ms" is ``count 5`` below a threshold at 10 ms per sample), ``range``
+the largest minus the smallest sample (0 for a flat signal: a sensor stuck at one value). Fewer
 samples than N (start-up) use the ones there are. Hysteresis: the interval moves up across
 threshold t only when x >= t + h and down only when x < t - h; the first value is classified
 without hysteresis. The parsed mapping is the frozen :class:`Evidence` in
@@ -29,7 +30,7 @@ from dataclasses import dataclass, field
 from iswhm_dsl.errors import Span, SpecError
 from iswhm_dsl.grammar.document import DMap, DNode, DScalar, DSeq, describe
 
-WINDOWS = ("last", "avg", "min", "max", "rate", "count")
+WINDOWS = ("last", "avg", "min", "max", "rate", "count", "range")
 KEYS = ("signal", "window", "thresholds", "hysteresis", "states")
 MAX_WINDOW = 4096
 MAX_THRESHOLDS = 64
@@ -106,7 +107,7 @@ def parse_evidence(node: DNode, var: str, kind: str | None, states: tuple[str, .
                            f"did you mean {close[0]!r}?" if close else "one of " + ", ".join(WINDOWS[1:]))
             window, length = op, _int(lnode, f"length of the {op} window of {var!r}", 1, MAX_WINDOW)
         else:
-            raise _err("E633", f"{what}: window must be 'last' or one of {{avg|min|max|rate|count: N}}",
+            raise _err("E633", f"{what}: window must be 'last' or one of {{avg|min|max|rate|count|range: N}}",
                        wnode.span, "e.g. window: {avg: 5}")
     tnode = node.get("thresholds")
     if tnode is None:

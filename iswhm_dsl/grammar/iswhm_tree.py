@@ -249,6 +249,9 @@ class ToDocument(Transformer_NonRecursive):
     def ev_count(self, meta, children):
         return self._ev_window("count", meta, children)
 
+    def ev_range(self, meta, children):
+        return self._ev_window("range", meta, children)
+
     def ev_hysteresis(self, meta, children):
         return _Part("hysteresis", self._scalar(children[0]), self._span(meta))
 

@@ -14,7 +14,7 @@ from iswhm_dsl import loader
 from iswhm_dsl.codegen.preprocess import Preprocessor, plan_of
 from iswhm_dsl.codegen.preprocess_c import render
 
-WINDOWS = ("last", "avg", "min", "max", "rate", "count")
+WINDOWS = ("last", "avg", "min", "max", "rate", "count", "range")
 
 
 def random_spec(rng: np.random.Generator, n_vars: int = 12, n_signals: int = 4) -> str:
@@ -30,7 +30,7 @@ def random_spec(rng: np.random.Generator, n_vars: int = 12, n_signals: int = 4) 
         states = [f"s{j}" for j in range(k + 1)]
         win = "" if window == "last" else f", window: {{{window}: {int(rng.integers(1, 9))}}}"
         lines += [f"  V{i}:", "    kind: SENSOR", f"    states: [{', '.join(states)}]",
-                  f"    evidence: {{signal: sig{int(rng.integers(0, n_signals))}{win}, thresholds: "
+                  f"    evidence: {{signal: sig{int(rng.integers(0, n_signals)) if i >= n_signals else i}{win}, thresholds: "
                   f"[{', '.join(map(str, thresholds))}], hysteresis: {h}}}",
                   f"    prior: [{', '.join(['1/' + str(k + 1)] * (k + 1))}]"]
     return "\n".join(lines) + "\n"
@@ -68,6 +68,8 @@ def oracle_value(window: str, length: int, history: list[int]) -> int:
         return min(last)
     if window == "max":
         return max(last)
+    if window == "range":  # max - min: 0 for a flat (stuck) signal
+        return max(last) - min(last)
     return sum(1 for x in last if x != 0)
 
 
