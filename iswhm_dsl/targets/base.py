@@ -40,6 +40,7 @@ class Target:
     word_bytes: int = 0                     # bytes of one C word (iswhm_word_t)
     exact_add: bool = False                 # add is exact integer arithmetic mod 2^w (q formats)
     has_floor: bool = False                 # the runtime flags P(e) below a certified floor (raw f < floor_raw)
+    absolute_errors: bool = False           # errors are bounded absolutely (ProbLP; the q formats), else relatively
     parameterised: bool = False             # its fractional bits are a parameter (qW@F, --bits)
     posterior_frac_bits: int = 0            # a raw posterior is value * 2^posterior_frac_bits
     float_posterior: bool = False           # the raw posterior is a binary32, not an integer

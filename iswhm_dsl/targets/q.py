@@ -27,6 +27,7 @@ class FixedTarget(Target):
     kind: str = "fixed"
     exact_add = True
     has_floor = True
+    absolute_errors = True
     parameterised = True
     literal_width = 10
 

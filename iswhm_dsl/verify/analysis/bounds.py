@@ -186,7 +186,7 @@ class TargetBounds:
         t = self.target
         out = {"target": t.name, "kind": t.kind, "word_bits": t.word_bits,
                "frac_bits": getattr(t, "frac_bits", None), "posteriors": {}}
-        if t.has_floor:
+        if t.absolute_errors:
             out.update(floor=str(self.floor), floor_float=float(self.floor), floor_raw=self.floor_raw,
                        e_f=str(self.e_f), overflow=bool(self.ranges and self.ranges.overflows))
         else:
@@ -225,7 +225,7 @@ def analyse(circuit: Circuit, target: Target, variables, eps: Fraction | None = 
     """
     slots = slot_nodes(circuit, variables)
     served = served_of(variables, derivatives)
-    if target.has_floor:
+    if target.absolute_errors:
         ranges = fixed_ranges(circuit, target, served)
         errs = fixed_abs_errors(circuit, target, served)
         want = Fraction(eps) if eps is not None else DEFAULT_EPS

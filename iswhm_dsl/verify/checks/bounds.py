@@ -120,7 +120,7 @@ class BoundsCheck(Check):
         extra = ctx.options.extra
         label = target.name
         unachievable_reported = False
-        if eps is not None and target.has_floor:
+        if eps is not None and target.absolute_errors:
             chosen, best = bounds.choose_frac_bits(c, target, health, eps, floor)
             if chosen is None:
                 msg = f"{label}: no fractional-bit count in a {target.word_bits}-bit word meets {_g(eps)}"
@@ -193,7 +193,7 @@ class BoundsCheck(Check):
             p = tb.var_p_min(v)
             entry = {"bound": float(b), "p_min": bounds.as_float(p)}
             text = f"{label}: P({var.name} | e) within {_g(b)}"
-            if target.has_floor:
+            if target.absolute_errors:
                 text += f" when {bounds.describe_floor(tb)}"
                 text += f"; p_min for {_g(eps or bounds.DEFAULT_EPS)}: {_g(p) if p is not None else 'not achievable'}"
             else:
@@ -220,7 +220,7 @@ class BoundsCheck(Check):
         limit = int(ctx.options.extra.get("bounds_search", DEFAULT_SEARCH) or 0)
         if limit <= 0 or c.n_nodes > MAX_SEARCH_NODES:
             return {}
-        min_pe = 2 * float(tb.floor) if (not target.has_floor and tb.floor is not None) else 0.0
+        min_pe = 2 * float(tb.floor) if (not target.absolute_errors and tb.floor is not None) else 0.0
         return error_search.search_worst(c, target, health, ctx.model, clamps, tb.floor_raw, limit=limit,
                                          seed=ctx.options.seed, min_pe=min_pe)
 
