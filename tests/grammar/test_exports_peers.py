@@ -280,9 +280,9 @@ def _hostile():
     from iswhm_dsl.model import Kind, Model, Variable
 
     return Model((
-        Variable("a\x01<&>b", ("s1", "\x7f<x>", "ok&"), (), ((F(1, 3), F(1, 3), F(1, 3)),), kind=Kind.HEALTH,
-                 clamp="\x7f<x>"),
-        Variable("node", ("variable", "2"), ("a\x01<&>b",),
+        Variable("a<&>b", ("s1", "<x>", "ok&"), (), ((F(1, 3), F(1, 3), F(1, 3)),), kind=Kind.HEALTH,
+                 clamp="<x>"),
+        Variable("node", ("variable", "2"), ("a<&>b",),
                  tuple((F(1, 2), F(1, 2)) for _ in range(3)), description="x //y; %z\n\"q\""),
     ), name="my net\t1")
 

@@ -99,8 +99,8 @@ def test_hostile_input_is_refused_or_loaded_never_crashes(tmp_path, case):
         holds([argv[0], spec, *argv[1:]], tmp_path)
     for argv in HEAVY:
         heavy = holds([argv[0], spec, *argv[1:]], tmp_path)
-        if status == 2:                        # refused at load: the heavy commands refuse it too
-            assert heavy == 2
+        if status == 2:                        # refused at load: the heavy commands refuse it too (verify
+            assert heavy in (1, 2)             # reports a broken model invariant, E200-E210, as a finding: 1)
     if status == 2:
         assert not (tmp_path / "tables_out").exists() and not (tmp_path / "out.yaml").exists()
 

@@ -48,6 +48,8 @@ ROWS = manifest()
 # Files whose MANIFEST expectation iswhm does not meet, with the reason (checked strictly: when iswhm
 # changes so that they pass, the mark must go).
 KNOWN = {
+    "agrum__BIFReader_file1.bif": "a network with no variables: iswhm refuses an empty model (E212, issue 12)",
+    "agrum__BNBIFXMLReader_file1.xmlbif": "a network with no variables: iswhm refuses an empty model (E212, issue 12)",
     "agrum__BNUAIReader_file3.uai": "factor 5 (scope 4 1 5) has rows summing to 0.8 and 1.4 in every axis order "
                                     "of its 12 values; iswhm refuses it with a located E206",
 }

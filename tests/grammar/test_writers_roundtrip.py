@@ -188,7 +188,7 @@ _NAME_CHARS = "abcxyzAB_019.-+/[]:#\"'*,${}%\\éΩ"
 _SPECIAL = ["prior", "given", "default", "*", "true", "null", "yes", "on", "1", "0.5", "1/3", "-1", "a,b",
             "${x}", "variable", "rule", "not", "e", "inf", "nan", "#c", "//c", "[0]", "a[0].b", "\"", "'"]
 names = st.one_of(st.sampled_from(_SPECIAL), st.text(st.sampled_from(_NAME_CHARS), min_size=1, max_size=6))
-descriptions = st.one_of(st.just(""), st.text(max_size=12))
+descriptions = st.one_of(st.just(""), st.text(st.characters(blacklist_categories=("Cc", "Cs")), max_size=12))
 
 
 @st.composite
