@@ -10,14 +10,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 from iswhm_dsl.ac.circuit import Op
 from iswhm_dsl.tables.emulate import upward_fold
 from iswhm_dsl.tables.work_buffer import DLayout, VLayout, d_layout, v_layout
 
-if TYPE_CHECKING:
-    from iswhm_dsl.tables.layout import Tables
 
 _IND, _PARAM, _ADD, _MUL = int(Op.INDICATOR), int(Op.PARAM), int(Op.ADD), int(Op.MUL)
 # Upward kernel of a MUL node with an indicator child, listed first in up_child: ZERO when the
@@ -64,7 +61,7 @@ class LookupSchedule:
 class Schedule:
     """Everything the evaluator's schedules derive from ``tables`` (consistent tables: :meth:`Tables.check`)."""
 
-    def __init__(self, tables: Tables):
+    def __init__(self, tables):               # a tables.layout.Tables (which builds its Schedule)
         self.target = tables.target
         self.op, self.arg, self.param = tables.op, tables.arg, tables.param
         self.slot_node, self.var_slot, self.root = tables.slot_node, tables.var_slot, tables.root
